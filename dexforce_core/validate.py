@@ -10,7 +10,9 @@ import numpy as np
 from dexforce_core.errors import ConfigError
 
 
-def finite_float(name: str, value: object, *, lo: float | None = None, hi: float | None = None) -> float:
+def finite_float(
+    name: str, value: object, *, lo: float | None = None, hi: float | None = None
+) -> float:
     """Return `value` as a float, or raise ConfigError naming it and the allowed range."""
     try:
         x = float(value)  # type: ignore[arg-type]
@@ -38,7 +40,9 @@ def finite_array(name: str, value: object, shape: Sequence[int | None]) -> np.nd
     """Return `value` as a float64 array of `shape` (None = any size), all finite."""
     arr = np.asarray(value, dtype=np.float64)
     want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)):
+    if arr.ndim != len(shape) or any(
+        s is not None and a != s for a, s in zip(arr.shape, shape, strict=True)
+    ):
         raise ConfigError(f"{name} must have shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ConfigError(f"{name} must be finite everywhere; found NaN or Inf")

@@ -1,0 +1,20 @@
+"""The Allegro hand: model, scene building, runtime view, wrist camera."""
+
+from dexforce_core.hand.allegro import FINGERS, JOINT_NAMES, TORQUE_LIMIT_NM, load_allegro_spec
+from dexforce_core.hand.camera import WristCamera
+from dexforce_core.hand.hand import Fingers, Hand, check_fingers
+from dexforce_core.hand.scene import PALM_DOWN_QUAT, HandCfg, build_hand_spec
+
+__all__ = [
+    "FINGERS",
+    "JOINT_NAMES",
+    "PALM_DOWN_QUAT",
+    "TORQUE_LIMIT_NM",
+    "Fingers",
+    "Hand",
+    "HandCfg",
+    "WristCamera",
+    "build_hand_spec",
+    "check_fingers",
+    "load_allegro_spec",
+]

@@ -1,0 +1,54 @@
+"""The right Allegro hand from MuJoCo Menagerie, as an editable `mujoco.MjSpec`.
+
+Menagerie's model has position actuators (kp 10) and no sites, sensors or cameras;
+`dexforce_core.hand.scene` adds those. This module only finds and parses the model.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+
+from dexforce_core.errors import ModelUnavailableError
+
+FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "th")
+"""Finger names, in the order of the hand's joints: index, middle, ring, thumb."""
+
+FINGER_LABELS = {"ff": "index", "mf": "middle", "rf": "ring", "th": "thumb"}
+
+JOINT_NAMES: tuple[str, ...] = tuple(f"{f}j{i}" for f in FINGERS for i in range(4))
+
+TORQUE_LIMIT_NM = 0.7
+"""Peak joint torque of the Allegro Hand V4 (Wonik Robotics spec sheet: 0.7 N m)."""
+
+# Distance along each tip body's z axis from the tip body origin (the distal weld) to
+# the base of the white fingertip (where the real F/T sensor sits) and to the centre of
+# the tip capsule's distal hemisphere (the point we call the fingertip, x_o).
+SENSOR_OFFSET_M = {"ff": 0.0267, "mf": 0.0267, "rf": 0.0267, "th": 0.0423}
+TIP_OFFSET_M = {"ff": 0.029, "mf": 0.029, "rf": 0.029, "th": 0.043}
+
+_ROBOT, _ENTRY = "wonik_allegro", "right_hand"
+
+
+def load_allegro_spec() -> mujoco.MjSpec:
+    """Parse Menagerie's right Allegro hand.
+
+    Uses `MENAGERIE_ROOT` when set (offline copy), else the `mujoco-menagerie`
+    package's cache, downloading on first use.
+
+    Raises:
+        ModelUnavailableError: neither the offline copy nor a download worked.
+    """
+    try:
+        import mujoco_menagerie
+
+        return mujoco_menagerie.get(_ROBOT).spec(_ENTRY)
+    except Exception as exc:  # the package raises several types (download, checksum, IO)
+        root = os.environ.get("MENAGERIE_ROOT")
+        where = f"MENAGERIE_ROOT={root!r}" if root else "MENAGERIE_ROOT is not set"
+        raise ModelUnavailableError(
+            f"cannot load Menagerie's {_ROBOT}/{_ENTRY} ({where}; download failed or offline: "
+            f"{exc}). Set MENAGERIE_ROOT to a folder holding {_ROBOT}/ (for example "
+            f"../shared/menagerie) or connect to the internet once to fill the cache."
+        ) from exc
