@@ -57,10 +57,11 @@ class ImpedanceController:
 
     Args:
         hand: the hand view of the model.
-        fingers: fingers under impedance control, e.g. ("ff",) or ("ff", "th"); empty
-            for none (kinesthetic teaching: the motors only compensate gravity).
+        fingers: fingers under impedance control, e.g. ("ff",) or ("ff", "th").
         cfg: gains.
         posture: (16,) joint posture, rad, held by the other fingers.
+        free: fingers whose motors only compensate gravity (kinesthetic teaching: the
+            operator moves them), neither impedance- nor posture-controlled.
     """
 
     def __init__(
@@ -69,7 +70,7 @@ class ImpedanceController:
         fingers: Sequence[str],
         cfg: ImpedanceCfg = ImpedanceCfg(),
         posture: np.ndarray | None = None,
-        hold_idle: bool = True,
+        free: Sequence[str] = (),
     ):
         self.hand = hand
         self.cfg = cfg
@@ -80,12 +81,13 @@ class ImpedanceController:
         )
         m = hand.model
         active = [FINGERS.index(f) for f in self.fingers]
-        idle = [i for i in range(4) if i not in active]
+        free_ids = [FINGERS.index(f) for f in hand.fingers(free).names] if free else []
+        idle = [i for i in range(4) if i not in active and i not in free_ids]
         _set_servo(m, hand.imp_ids.ravel(), 0.0, 0.0)
         _set_servo(m, hand.hold_ids, 0.0, 0.0)
         if active:
             _set_servo(m, hand.imp_ids[active].ravel(), cfg.k_p, cfg.k_v)
-        if idle and hold_idle:
+        if idle:
             _set_servo(m, hand.hold_ids.reshape(4, 4)[idle].ravel(), cfg.posture_kp, cfg.posture_kd)
         self._imp = hand.imp_ids[active].ravel()
         self._hold = hand.hold_ids

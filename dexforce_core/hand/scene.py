@@ -140,11 +140,18 @@ CONTACT_SOLREF = (0.005, 1.0)
 CONTACT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 
 
+TIP_FRICTION = 1.0  # rubber fingertips; MuJoCo takes the larger friction of two geoms
+
+
 def _stiff_contacts(spec: mujoco.MjSpec) -> None:
     for geom in spec.geoms:
         if geom.contype or geom.conaffinity:
             geom.solref = np.array(CONTACT_SOLREF)
             geom.solimp = np.array(CONTACT_SOLIMP)
+    for f in FINGERS:
+        for geom in spec.body(f"{f}_tip").geoms:
+            if geom.contype or geom.conaffinity:
+                geom.friction = np.array([TIP_FRICTION, 0.005, 0.0001])
 
 
 def _fingertip_sensors(spec: mujoco.MjSpec) -> None:

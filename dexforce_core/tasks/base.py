@@ -1,0 +1,83 @@
+"""What a task is: its scene, fingers, seeded initial configurations, outcome and script.
+
+A task module defines one `Task` subclass and registers it (`@register`). Tasks are
+stateless descriptions; `TaskEnv` (dexforce_core.tasks.env) runs one.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from dexforce_core.hand import HandCfg
+
+OUTCOMES = ("success", "partial", "failure")
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskInfo:
+    """Public description of a task (what `dexforce tasks` and GET /api/tasks list)."""
+
+    name: str
+    fingers: tuple[str, ...]
+    description: str
+    success: str
+    partial: str
+    variants: tuple[str, ...] = ("default",)
+    image_size: int = 128
+    duration_s: float = 6.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    label: str  # one of OUTCOMES
+    reason: str
+
+    def __post_init__(self) -> None:
+        if self.label not in OUTCOMES:
+            raise ValueError(f"outcome label must be one of {OUTCOMES}, got {self.label!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Waypoint:
+    """Operator hand points at time t (s): (n_fingers, 3) m, world."""
+
+    t: float
+    points: np.ndarray
+
+
+class Task(abc.ABC):
+    """One manipulation task. Subclasses set `info` and implement the methods below."""
+
+    info: TaskInfo
+    hand_cfg: HandCfg = HandCfg()
+    posture: np.ndarray = np.array([0, 0.15, 0.3, 0.3] * 3 + [0.3, 0.0, 0.2, 0.2])
+    """Initial joint posture (16,), rad; idle fingers hold it."""
+
+    @abc.abstractmethod
+    def build(self, spec: mujoco.MjSpec, variant: str) -> None:
+        """Add objects and fixtures to the hand scene."""
+
+    @abc.abstractmethod
+    def sample(self, rng: np.random.Generator, variant: str) -> dict:
+        """A JSON-serialisable initial configuration (object poses, ...) from `rng`."""
+
+    @abc.abstractmethod
+    def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
+        """Put the objects in `init`'s configuration (the hand is set by the env)."""
+
+    @abc.abstractmethod
+    def outcome(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> Outcome:
+        """Judge the final state."""
+
+    @abc.abstractmethod
+    def script(self, init: dict, tips0: np.ndarray, rng: np.random.Generator) -> Sequence[Waypoint]:
+        """Operator waypoints that complete the task from `init`, with seeded variation.
+        `tips0` (n, 3) are the used fingertips at rest."""
+
+    object_names: tuple[str, ...] = ()
+    """Free bodies whose poses are recorded on /objects."""

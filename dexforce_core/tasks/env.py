@@ -1,0 +1,122 @@
+"""Run a task: compile its scene, reset it from a seed, step frames, read what the robot senses."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from dexforce_core.control import ImpedanceCfg, ImpedanceController
+from dexforce_core.hand import Hand, build_hand_spec
+from dexforce_core.operator import KinestheticOperator, OperatorCfg
+from dexforce_core.sim import Sim
+from dexforce_core.tasks.base import Outcome
+from dexforce_core.tasks.registry import get_task
+from dexforce_core.validate import choice
+
+FRAME_HZ = 30.0
+CONTACT_THRESHOLD_N = 0.55  # |f| above which a finger counts as in contact (paper)
+SETTLE_S = 0.3
+
+
+class TaskEnv:
+    """One simulated instance of a task.
+
+    Frames are 1/30 s; the physics runs `steps_per_frame` steps per frame. Time restarts
+    at 0 after each reset (the settle phase is not recorded).
+    """
+
+    def __init__(self, task: str, variant: str = "default"):
+        self.task = get_task(task)
+        self.info = self.task.info
+        self.variant = choice("variant", variant, self.info.variants)
+        spec = build_hand_spec(self.task.hand_cfg)
+        self.task.build(spec, self.variant)
+        self.model = spec.compile()
+        self.scene_xml = spec.to_xml()
+        self.hand = Hand(self.model)
+        self.sim = Sim(self.model)
+        self.data = self.sim.data
+        self.fs = self.hand.fingers(self.info.fingers)
+        self.steps_per_frame = int(round(1.0 / (FRAME_HZ * self.model.opt.timestep)))
+        self.object_bodies = {n: self.model.body(n).id for n in self.task.object_names}
+        self.init: dict = {}
+        self.controller: ImpedanceController | None = None
+        self.operator: KinestheticOperator | None = None
+
+    @property
+    def frame_dt(self) -> float:
+        return self.steps_per_frame * self.model.opt.timestep
+
+    def reset(self, seed: int | None = None, init: dict | None = None) -> dict:
+        """Sample (from `seed`) or apply (`init`) an initial configuration, settle it with
+        the fingers holding the task posture, and restart time at 0. Returns the init."""
+        if init is None:
+            init = self.task.sample(np.random.default_rng(seed), self.variant)
+        mujoco.mj_resetData(self.model, self.data)
+        self.hand.set_q(self.data, self.task.posture)
+        self.task.reset(self.model, self.data, init)
+        self.sim.forward()
+        hold = ImpedanceController(self.hand, (), posture=self.task.posture)
+        hold.start(self.data)
+        self.sim.step(int(SETTLE_S / self.model.opt.timestep))
+        self.data.time = 0.0
+        self.init = init
+        self.controller = self.operator = None
+        return init
+
+    def use_impedance(self, cfg: ImpedanceCfg = ImpedanceCfg()) -> ImpedanceController:
+        """Stage 2 / rollouts: the used fingers under impedance, targets at the tips."""
+        self.operator = None
+        self.data.qfrc_applied[:] = 0.0
+        self.controller = ImpedanceController(self.hand, self.info.fingers, cfg, posture=self.task.posture)
+        self.controller.start(self.data)
+        return self.controller
+
+    def use_operator(self, cfg: OperatorCfg = OperatorCfg()) -> KinestheticOperator:
+        """Kinesthetic teaching: motors only compensate gravity on the used fingers (the
+        other fingers hold the posture); the operator's grip springs move them."""
+        self.controller = ImpedanceController(self.hand, (), posture=self.task.posture,
+                                              free=self.info.fingers)
+        self.controller.start(self.data)
+        self.operator = KinestheticOperator(self.model, self.hand, self.info.fingers, cfg)
+        self.operator.set_goal(self.tips())
+        return self.operator
+
+    def tips(self) -> np.ndarray:
+        return self.data.site_xpos[self.fs.tip_site].copy()
+
+    def step_frame(self, per_step: Callable[[float], None] | None = None) -> None:
+        """Advance one frame. With an operator, its springs act every physics step, and
+        `per_step(t)` (if given) runs before each step to move the operator's goals."""
+        if self.operator is None and per_step is None:
+            self.sim.step(self.steps_per_frame)
+            return
+        for _ in range(self.steps_per_frame):
+            if per_step is not None:
+                per_step(self.data.time)
+            if self.operator is not None:
+                self.operator.apply(self.data)
+            self.sim.step(1)
+
+    def sense(self) -> dict[str, np.ndarray]:
+        """What the robot senses now, for the used fingers: x_o, f, moment (n, 3), contact (n,),
+        q, qd, tau (16,)."""
+        f, moment = self.hand.wrench(self.data, self.fs)
+        return {
+            "x_o": self.tips(),
+            "f": f,
+            "moment": moment,
+            "contact": np.linalg.norm(f, axis=1) > CONTACT_THRESHOLD_N,
+            "q": self.hand.q(self.data),
+            "qd": self.hand.qd(self.data),
+            "tau": self.hand.tau(self.data),
+        }
+
+    def object_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        d = self.data
+        return {n: (d.xpos[b].copy(), d.xquat[b].copy()) for n, b in self.object_bodies.items()}
+
+    def outcome(self) -> Outcome:
+        return self.task.outcome(self.model, self.data, self.init)
