@@ -1,0 +1,87 @@
+"""The k_f sensitivity sweep (paper, Question 3).
+
+From k_f = 0.0045, step 0.0001 down and up until a replay fails (upper cap 0.025);
+the permissible range is the contiguous run of successful replays around 0.0045.
+Replays run in worker processes in batches; a batch may replay values past the first
+failure, but the range is read in order, so it never depends on the number of workers.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+from collections.abc import Callable
+
+import numpy as np
+
+from dexforce_core.control import K_F_DEFAULT, force_informed_targets
+from dexforce_core.pipeline.episodes import replay_targets
+from dexforce_core.tasks import TaskEnv
+
+K_F_STEP = 0.0001
+K_F_CAP = 0.025
+
+_worker: dict = {}
+
+
+def _init(task: str, variant: str, init: dict, x_o: np.ndarray, f: np.ndarray) -> None:
+    _worker.update(env=TaskEnv(task, variant), init=init, x_o=x_o, f=f)
+
+
+def _trial(k_f: float) -> tuple[float, str, str]:
+    w = _worker
+    ep = replay_targets(w["env"], w["init"], force_informed_targets(w["x_o"], w["f"], k_f))
+    return k_f, ep.outcome.label, ep.outcome.reason
+
+
+def grid(direction: int) -> list[float]:
+    """k_f values from the default outwards: down to 0 (inclusive) or up to the cap."""
+    n = int(round((K_F_DEFAULT if direction < 0 else K_F_CAP - K_F_DEFAULT) / K_F_STEP))
+    return [round(K_F_DEFAULT + direction * K_F_STEP * i, 6) for i in range(1, n + 1)]
+
+
+def sweep_arrays(task: str, init: dict, x_o: np.ndarray, f: np.ndarray, *, variant: str = "default",
+                 workers: int | None = None,
+                 progress: Callable[[float, str], None] | None = None) -> dict:
+    """Sweep k_f for one kinesthetic demo given as arrays x_o, f (T, n, 3).
+
+    Returns {"k_min", "k_max" (None if 0.0045 itself fails), "default_ok", "trials":
+    [[k_f, label, reason], ...] sorted by k_f, "workers"}.
+    """
+    workers = max(1, workers or os.cpu_count() or 1)
+    ctx = mp.get_context("spawn")
+    trials: dict[float, tuple[str, str]] = {}
+    with cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
+                                initargs=(task, variant, init, x_o, f)) as pool:
+        trials.update({k: (lab, why) for k, lab, why in pool.map(_trial, [K_F_DEFAULT])})
+        ends = {}
+        if trials[K_F_DEFAULT][0] == "success":
+            for direction in (-1, 1):
+                ends[direction] = _walk(pool, grid(direction), workers, trials, progress, direction)
+    ok = trials[K_F_DEFAULT][0] == "success"
+    return {
+        "k_min": ends[-1] if ok else None,
+        "k_max": ends[1] if ok else None,
+        "default_ok": ok,
+        "trials": [[k, *trials[k]] for k in sorted(trials)],
+        "workers": workers,
+    }
+
+
+def _walk(pool, values: list[float], batch: int, trials: dict, progress, direction: int) -> float:
+    """Replay `values` in order (batches of `batch`) until one fails; return the last
+    successful value (the default when the first neighbour fails)."""
+    last_ok = K_F_DEFAULT
+    for start in range(0, len(values), batch):
+        chunk = values[start : start + batch]
+        for k, label, reason in pool.map(_trial, chunk):
+            trials[k] = (label, reason)
+        for k in chunk:
+            if trials[k][0] != "success":
+                return last_ok
+            last_ok = k
+        if progress:
+            side = "down" if direction < 0 else "up"
+            progress(min(1.0, (start + batch) / len(values)), f"sweeping {side}: k_f={last_ok:.4f} ok")
+    return last_ok
