@@ -16,7 +16,10 @@ from collections.abc import Callable, Sequence
 from dexforce_core.errors import DexForceError
 
 # Modules of the library that contribute subcommands, in help order.
-COMMAND_MODULES = ("dexforce_core.bench.cli",)
+COMMAND_MODULES = (
+    "dexforce_core.pipeline.cli",
+    "dexforce_core.bench.cli",
+)
 
 Registrar = Callable[[argparse._SubParsersAction], None]
 

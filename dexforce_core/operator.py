@@ -39,8 +39,13 @@ class OperatorCfg:
 class KinestheticOperator:
     """Applies the grip springs of the used fingers each physics step."""
 
-    def __init__(self, model: mujoco.MjModel, hand: Hand, fingers: Sequence[str],
-                 cfg: OperatorCfg = OperatorCfg()):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        hand: Hand,
+        fingers: Sequence[str],
+        cfg: OperatorCfg = OperatorCfg(),
+    ):
         self.model, self.hand, self.cfg = model, hand, cfg
         self.fs = hand.fingers(fingers)
         self.body = np.array([model.body(f"{f}_distal").id for f in self.fs.names])

@@ -18,7 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="run a benchmark; prints JSON on its last line")
     p.add_argument("name", choices=sorted(BENCHES))
     p.add_argument("--quick", action="store_true", help="smaller sizes (a smoke check, as in CI)")
-    p.add_argument("--task", action="append", dest="tasks", help="bench tasks: only this task (repeatable)")
+    p.add_argument(
+        "--task", action="append", dest="tasks", help="bench tasks: only this task (repeatable)"
+    )
     p.add_argument("--n", type=int, help="bench tasks: demos per task (default 30)")
     p.add_argument("--n-sweep", type=int, help="bench tasks: demos swept per task (default 5)")
     p.set_defaults(func=_run)
@@ -28,8 +30,13 @@ def _run(args: argparse.Namespace) -> int:
     module = importlib.import_module(BENCHES[args.name])
     kwargs: dict = {"quick": True} if args.quick else {}
     if args.name == "tasks":
-        kwargs.update({k: v for k, v in (("tasks", args.tasks), ("n", args.n), ("n_sweep", args.n_sweep))
-                       if v is not None})
+        kwargs.update(
+            {
+                k: v
+                for k, v in (("tasks", args.tasks), ("n", args.n), ("n_sweep", args.n_sweep))
+                if v is not None
+            }
+        )
     result = module.run(**kwargs)
     print(json.dumps(result))
     return 0

@@ -19,8 +19,9 @@ from dexforce_core.pipeline.sweep import sweep_arrays
 from dexforce_core.tasks import TaskEnv, task_names
 
 
-def task_row(task: str, n: int = 30, n_sweep: int = 5, variant: str = "default",
-             workers: int | None = None) -> dict:
+def task_row(
+    task: str, n: int = 30, n_sweep: int = 5, variant: str = "default", workers: int | None = None
+) -> dict:
     env = TaskEnv(task, variant)
     t0 = time.perf_counter()
     demos, xf_ok, xo_ok, f_max, tau_max = [], 0, 0, 0.0, 0.0
@@ -36,8 +37,12 @@ def task_row(task: str, n: int = 30, n_sweep: int = 5, variant: str = "default",
         xo_ok += xo.outcome.label == "success"
         f_max = max(f_max, float(np.linalg.norm(xf.sensed["f"], axis=-1).max()))
         tau_max = max(tau_max, float(np.abs(xf.sensed["tau"]).max()))
-    sweeps = [sweep_arrays(task, ep.init, ep.sensed["x_o"], ep.sensed["f"], variant=variant,
-                           workers=workers) for ep in tqdm(demos[:n_sweep], desc=f"{task} sweeps", leave=False)]
+    sweeps = [
+        sweep_arrays(
+            task, ep.init, ep.sensed["x_o"], ep.sensed["f"], variant=variant, workers=workers
+        )
+        for ep in tqdm(demos[:n_sweep], desc=f"{task} sweeps", leave=False)
+    ]
     k_min = [s["k_min"] for s in sweeps if s["default_ok"]]
     k_max = [s["k_max"] for s in sweeps if s["default_ok"]]
     n_ok = max(1, len(demos))
@@ -57,8 +62,12 @@ def task_row(task: str, n: int = 30, n_sweep: int = 5, variant: str = "default",
     }
 
 
-def run(quick: bool = False, tasks: list[str] | None = None, n: int | None = None,
-        n_sweep: int | None = None) -> dict:
+def run(
+    quick: bool = False,
+    tasks: list[str] | None = None,
+    n: int | None = None,
+    n_sweep: int | None = None,
+) -> dict:
     n = n or (2 if quick else 30)
     n_sweep = n_sweep if n_sweep is not None else (0 if quick else 5)
     return {task: task_row(task, n, n_sweep) for task in (tasks or task_names())}

@@ -63,9 +63,9 @@ class HandCfg:
     palm_pos: tuple[float, float, float] = (0.0, 0.0, 0.115)
     timestep: float = 1.0 / 480.0  # 16 physics steps per 30 Hz frame
     torque_limit: float = TORQUE_LIMIT_NM
-    camera_eye: tuple[float, float, float] = (-0.045, 0.0, 0.04)
-    camera_target: tuple[float, float, float] = (0.085, 0.0, -0.115)
-    camera_fovy: float = 75.0
+    camera_eye: tuple[float, float, float] = (-0.04, 0.0, -0.03)  # under the wrist
+    camera_target: tuple[float, float, float] = (0.08, 0.02, -0.115)  # the table under the fingers
+    camera_fovy: float = 80.0
     table: bool = True
     joint_damping: float = 0.005
     joint_armature: float = 0.0001

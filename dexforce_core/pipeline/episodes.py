@@ -24,6 +24,9 @@ class Episode:
     sensed: dict[str, np.ndarray]  # x_o, f, moment (T, n, 3), contact (T, n), q, qd, tau (T, 16)
     objects: dict[str, tuple[np.ndarray, np.ndarray]]  # name -> pos (T, 3), quat wxyz (T, 4)
     outcome: Outcome
+    links: tuple[tuple[str, ...], np.ndarray, np.ndarray] | None = (
+        None  # names, pos (T,L,3), quat (T,L,4)
+    )
     operator: np.ndarray | None = None  # (T, n, 3) operator hand points
     targets: np.ndarray | None = None  # (T, n, 3) commanded targets
     images: list[np.ndarray] | None = None
@@ -58,6 +61,7 @@ class _Frames:
         self.env, self.camera = env, camera
         self.rows: list[dict] = []
         self.objs: list[dict] = []
+        self.links: list[tuple[np.ndarray, np.ndarray]] = []
         self.images: list[np.ndarray] = []
 
     def add(self, **extra: np.ndarray) -> None:
@@ -66,6 +70,7 @@ class _Frames:
         row["t"] = self.env.data.time
         self.rows.append(row)
         self.objs.append(self.env.object_poses())
+        self.links.append(self.env.hand.link_poses(self.env.data))
         if self.camera is not None:
             self.images.append(self.camera.render(self.env.data))
 
@@ -73,12 +78,23 @@ class _Frames:
         sensed_keys = ("x_o", "f", "moment", "contact", "q", "qd", "tau")
         stack = {k: np.stack([r[k] for r in self.rows]) for k in (*sensed_keys, *extras)}
         names = self.objs[0].keys() if self.objs else ()
-        objects = {n: (np.stack([o[n][0] for o in self.objs]), np.stack([o[n][1] for o in self.objs]))
-                   for n in names}
+        objects = {
+            n: (np.stack([o[n][0] for o in self.objs]), np.stack([o[n][1] for o in self.objs]))
+            for n in names
+        }
         return Episode(
-            init=self.env.init, t=np.array([r["t"] for r in self.rows]),
-            sensed={k: stack[k] for k in sensed_keys}, objects=objects, outcome=outcome,
-            operator=stack.get("operator"), targets=stack.get("targets"),
+            init=self.env.init,
+            t=np.array([r["t"] for r in self.rows]),
+            sensed={k: stack[k] for k in sensed_keys},
+            objects=objects,
+            outcome=outcome,
+            links=(
+                self.env.hand.link_names,
+                np.stack([p for p, _ in self.links]),
+                np.stack([q for _, q in self.links]),
+            ),
+            operator=stack.get("operator"),
+            targets=stack.get("targets"),
             images=self.images if self.camera is not None else None,
         )
 
@@ -102,8 +118,15 @@ def kinesthetic_demo(env: TaskEnv, seed: int, *, init: dict | None = None) -> Ep
     return frames.episode(outcome, ("operator",))
 
 
-def replay_targets(env: TaskEnv, init: dict, targets: np.ndarray, *, gains: ImpedanceCfg = ImpedanceCfg(),
-                   camera=None, settle_s: float = 0.5) -> Episode:
+def replay_targets(
+    env: TaskEnv,
+    init: dict,
+    targets: np.ndarray,
+    *,
+    gains: ImpedanceCfg = ImpedanceCfg(),
+    camera=None,
+    settle_s: float = 0.5,
+) -> Episode:
     """Stage 2: reset to `init`, track `targets` (T, n, 3) at 30 Hz with the impedance
     controller, robot only; hold the last target for `settle_s`. Divergence ends the
     replay as a failure with the reason."""

@@ -18,6 +18,7 @@ import numpy as np
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
 from dexforce_core.pipeline.episodes import replay_targets
 from dexforce_core.tasks import TaskEnv
+from dexforce_core.validate import finite_float
 
 K_F_STEP = 0.0001
 K_F_CAP = 0.025
@@ -35,30 +36,43 @@ def _trial(k_f: float) -> tuple[float, str, str]:
     return k_f, ep.outcome.label, ep.outcome.reason
 
 
-def grid(direction: int) -> list[float]:
+def grid(direction: int, step: float = K_F_STEP) -> list[float]:
     """k_f values from the default outwards: down to 0 (inclusive) or up to the cap."""
-    n = int(round((K_F_DEFAULT if direction < 0 else K_F_CAP - K_F_DEFAULT) / K_F_STEP))
-    return [round(K_F_DEFAULT + direction * K_F_STEP * i, 6) for i in range(1, n + 1)]
+    n = int(round((K_F_DEFAULT if direction < 0 else K_F_CAP - K_F_DEFAULT) / step))
+    return [round(K_F_DEFAULT + direction * step * i, 6) for i in range(1, n + 1)]
 
 
-def sweep_arrays(task: str, init: dict, x_o: np.ndarray, f: np.ndarray, *, variant: str = "default",
-                 workers: int | None = None,
-                 progress: Callable[[float, str], None] | None = None) -> dict:
+def sweep_arrays(
+    task: str,
+    init: dict,
+    x_o: np.ndarray,
+    f: np.ndarray,
+    *,
+    variant: str = "default",
+    workers: int | None = None,
+    step: float = K_F_STEP,
+    progress: Callable[[float, str], None] | None = None,
+) -> dict:
     """Sweep k_f for one kinesthetic demo given as arrays x_o, f (T, n, 3).
 
+    `step` is the paper's 0.0001 m/N by default (coarser steps make quick checks).
     Returns {"k_min", "k_max" (None if 0.0045 itself fails), "default_ok", "trials":
     [[k_f, label, reason], ...] sorted by k_f, "workers"}.
     """
     workers = max(1, workers or os.cpu_count() or 1)
+    step = finite_float("sweep step (m/N)", step, lo=1e-5, hi=0.01)
     ctx = mp.get_context("spawn")
     trials: dict[float, tuple[str, str]] = {}
-    with cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
-                                initargs=(task, variant, init, x_o, f)) as pool:
+    with cf.ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_init, initargs=(task, variant, init, x_o, f)
+    ) as pool:
         trials.update({k: (lab, why) for k, lab, why in pool.map(_trial, [K_F_DEFAULT])})
         ends = {}
         if trials[K_F_DEFAULT][0] == "success":
             for direction in (-1, 1):
-                ends[direction] = _walk(pool, grid(direction), workers, trials, progress, direction)
+                ends[direction] = _walk(
+                    pool, grid(direction, step), workers, trials, progress, direction
+                )
     ok = trials[K_F_DEFAULT][0] == "success"
     return {
         "k_min": ends[-1] if ok else None,
@@ -66,6 +80,7 @@ def sweep_arrays(task: str, init: dict, x_o: np.ndarray, f: np.ndarray, *, varia
         "default_ok": ok,
         "trials": [[k, *trials[k]] for k in sorted(trials)],
         "workers": workers,
+        "step": step,
     }
 
 
@@ -83,5 +98,7 @@ def _walk(pool, values: list[float], batch: int, trials: dict, progress, directi
             last_ok = k
         if progress:
             side = "down" if direction < 0 else "up"
-            progress(min(1.0, (start + batch) / len(values)), f"sweeping {side}: k_f={last_ok:.4f} ok")
+            progress(
+                min(1.0, (start + batch) / len(values)), f"sweeping {side}: k_f={last_ok:.4f} ok"
+            )
     return last_ok

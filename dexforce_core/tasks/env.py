@@ -70,15 +70,18 @@ class TaskEnv:
         """Stage 2 / rollouts: the used fingers under impedance, targets at the tips."""
         self.operator = None
         self.data.qfrc_applied[:] = 0.0
-        self.controller = ImpedanceController(self.hand, self.info.fingers, cfg, posture=self.task.posture)
+        self.controller = ImpedanceController(
+            self.hand, self.info.fingers, cfg, posture=self.task.posture
+        )
         self.controller.start(self.data)
         return self.controller
 
     def use_operator(self, cfg: OperatorCfg = OperatorCfg()) -> KinestheticOperator:
         """Kinesthetic teaching: motors only compensate gravity on the used fingers (the
         other fingers hold the posture); the operator's grip springs move them."""
-        self.controller = ImpedanceController(self.hand, (), posture=self.task.posture,
-                                              free=self.info.fingers)
+        self.controller = ImpedanceController(
+            self.hand, (), posture=self.task.posture, free=self.info.fingers
+        )
         self.controller.start(self.data)
         self.operator = KinestheticOperator(self.model, self.hand, self.info.fingers, cfg)
         self.operator.set_goal(self.tips())

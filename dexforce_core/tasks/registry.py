@@ -23,7 +23,9 @@ def get_task(name: str) -> Task:
     try:
         return _TASKS[name]
     except KeyError:
-        raise NotFoundError(f"unknown task {name!r}; known tasks: {', '.join(sorted(_TASKS))}") from None
+        raise NotFoundError(
+            f"unknown task {name!r}; known tasks: {', '.join(sorted(_TASKS))}"
+        ) from None
 
 
 def list_tasks() -> list[TaskInfo]:

@@ -40,13 +40,25 @@ class SlideCube(Task):
         cube = spec.worldbody.add_body(name="cube", pos=[0.085, 0.05, HALF_H])
         cube.add_freejoint(name="cube")
         spec.add_material(name="cube", rgba=[0.85, 0.35, 0.2, 1])
-        cube.add_geom(name="cube", type=mujoco.mjtGeom.mjGEOM_BOX, size=[HALF, HALF, HALF_H], mass=0.12,
-                      material="cube", friction=[0.4, 0.005, 0.0001],
-                      solref=[0.005, 1], solimp=[0.95, 0.99, 0.001, 0.5, 2])
-        spec.worldbody.add_geom(name="goal", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                size=[GOAL_TOL + HALF, HALF + 0.004, 0.0005],
-                                pos=[0.055, 0.05, 0.0005], rgba=[0.9, 0.1, 0.1, 0.5],
-                                contype=0, conaffinity=0)
+        cube.add_geom(
+            name="cube",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[HALF, HALF, HALF_H],
+            mass=0.12,
+            material="cube",
+            friction=[0.4, 0.005, 0.0001],
+            solref=[0.005, 1],
+            solimp=[0.95, 0.99, 0.001, 0.5, 2],
+        )
+        spec.worldbody.add_geom(
+            name="goal",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[GOAL_TOL + HALF, HALF + 0.004, 0.0005],
+            pos=[0.055, 0.05, 0.0005],
+            rgba=[0.9, 0.1, 0.1, 0.5],
+            contype=0,
+            conaffinity=0,
+        )
 
     def sample(self, rng: np.random.Generator, variant: str) -> dict:
         x = float(rng.uniform(0.08, 0.095))
@@ -70,8 +82,13 @@ class SlideCube(Task):
         if abs(miss) <= GOAL_TOL:
             return Outcome("success", f"cube in the goal ({miss * 1000:+.1f} mm)")
         if moved >= 0.01:
-            return Outcome("partial", f"cube moved {moved * 1000:.0f} mm but missed the goal by {miss * 1000:+.1f} mm")
-        return Outcome("failure", f"cube moved {moved * 1000:.0f} mm (finger slipped or never pushed)")
+            return Outcome(
+                "partial",
+                f"cube moved {moved * 1000:.0f} mm but missed the goal by {miss * 1000:+.1f} mm",
+            )
+        return Outcome(
+            "failure", f"cube moved {moved * 1000:.0f} mm (finger slipped or never pushed)"
+        )
 
     def script(self, init: dict, tips0: np.ndarray, rng: np.random.Generator) -> list[Waypoint]:
         x, y = init["cube_xy"]

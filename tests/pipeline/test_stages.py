@@ -1,0 +1,104 @@
+"""File-level pipeline: collect -> replay -> sweep on real recordings."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dexforce_core.errors import ConfigError
+from dexforce_core.pipeline import collect, kinesthetic_demo, replay, replay_targets, sweep
+from dexforce_core.recording import RecordingReader
+from dexforce_core.tasks import TaskEnv
+
+
+@pytest.fixture(scope="module")
+def demo_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data")
+    result = collect("slide_cube", 1, 0, out)
+    assert result["succeeded"] == 1
+    return out, result["recordings"][0]
+
+
+def test_collect_writes_labelled_kinesthetic_recordings(demo_file):
+    _, path = demo_file
+    reader = RecordingReader(path, validate=True)
+    assert reader.meta.stage == "kinesthetic" and reader.meta.success == "success"
+    arrays = reader.arrays()
+    assert arrays["operator"].shape == arrays["x_o"].shape  # recorded, never used as actions
+    assert reader.meta.extra["init"]["cube_xy"]
+
+
+def test_replay_records_stage2_with_images(demo_file, tmp_path):
+    out, path = demo_file
+    result = replay(path, tmp_path, images=True)
+    assert result["outcome"] == "success"
+    reader = RecordingReader(result["recording"], validate=True)
+    assert reader.meta.stage == "replay" and reader.meta.k_f == 0.0045
+    assert reader.meta.source_id in path
+    assert reader.has_images and reader.image_at(1.0).shape == (128, 128, 3)
+    src = RecordingReader(path).arrays()
+    np.testing.assert_allclose(
+        reader.arrays()["targets"], src["x_o"] + 0.0045 * src["f"], atol=1e-9
+    )
+
+
+def test_replay_observed_targets_fails(demo_file, tmp_path):
+    _, path = demo_file
+    result = replay(path, tmp_path, targets="observed")
+    assert result["outcome"] != "success" and result["k_f"] == 0.0
+
+
+@pytest.mark.parametrize("k_f", [float("nan"), -0.1, 0.2])
+def test_replay_rejects_bad_k_f(demo_file, tmp_path, k_f):
+    with pytest.raises(ConfigError, match="k_f"):
+        replay(demo_file[1], tmp_path, k_f=k_f)
+
+
+def test_sweep_range_contains_default_and_excludes_zero(demo_file):
+    result = sweep(demo_file[1], workers=2, step=0.001)
+    assert result["default_ok"]
+    assert 0 < result["k_min"] <= 0.0045 <= result["k_max"] < 0.025
+    labels = {round(k, 4): lab for k, lab, _ in result["trials"]}
+    assert labels[0.0045] == "success"
+
+
+def test_sweep_independent_of_workers(demo_file):
+    one = sweep(demo_file[1], workers=1, step=0.002)
+    two = sweep(demo_file[1], workers=2, step=0.002)
+    assert (one["k_min"], one["k_max"]) == (two["k_min"], two["k_max"])
+
+
+def test_divergence_is_reported_not_raised():
+    env = TaskEnv("slide_cube")
+    demo = kinesthetic_demo(env, 0)
+    env.model.opt.timestep = 0.2  # far beyond stability
+    ep = replay_targets(env, demo.init, demo.sensed["x_o"] + 0.02)
+    assert ep.outcome.label == "failure" and "diverged" in ep.outcome.reason
+
+
+def test_cli_replay_prints_json(demo_file, tmp_path):
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dexforce_core.cli",
+            "replay",
+            demo_file[1],
+            "--data-dir",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1])["outcome"] == "success"
+    bad = subprocess.run(
+        [sys.executable, "-m", "dexforce_core.cli", "replay", demo_file[1], "--k-f", "nan"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert bad.returncode == 2 and "k_f" in bad.stderr
