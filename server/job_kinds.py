@@ -1,0 +1,257 @@
+"""Job kinds: a typed parameter model, the function that runs, and how to call it.
+
+A `JobKind` turns validated parameters into the keyword arguments of a library
+function named by import path (resolved inside the worker, so `train`/`evaluate`
+are registered now and run once `dexforce_core.learn` provides them; until then
+such a job fails with "... is not available in this installation").
+
+Keyword arguments each built-in kind passes (every function also gets `progress`):
+- collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir)`
+- replay   `dexforce_core.pipeline:replay(recording_path, out_dir, k_f, targets, images)`
+- sweep    `dexforce_core.pipeline:sweep(recording_path, workers)`
+- train    `dexforce_core.learn:train(recordings, out_dir, observation, action, epochs,
+           seed, resume)`: recordings = list of Stage-2 paths, out_dir = policies/<run>
+- evaluate `dexforce_core.learn:evaluate(checkpoint, out_dir, n, variant, seed)`:
+           checkpoint = policies/<run>; rollouts go to `out_dir/<task>/`, out_dir = data dir
+Recording outputs land in `<data_dir>/<task>/`, where the store lists them.
+"""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+from dexforce_core.control import K_F_DEFAULT, K_F_RANGE, check_k_f
+from dexforce_core.errors import ConfigError, NotFoundError
+from server.paths import NAME_PATTERN, existing_recording, policy_dir
+
+Name = Annotated[str, Field(pattern=NAME_PATTERN, description="1-64 letters, digits, _ or -")]
+Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
+
+
+def known_tasks() -> tuple[str, ...]:
+    """Names of the registered tasks; empty while the task suite cannot be imported."""
+    try:
+        from dexforce_core.tasks import list_tasks
+    except ImportError:
+        return ()
+    return tuple(t.name for t in list_tasks())
+
+
+def _known_task(name: str) -> str:
+    known = known_tasks()
+    if name not in known:
+        raise ValueError(
+            f"unknown task {name!r}; known tasks: {', '.join(known) or 'none registered'}"
+        )
+    return name
+
+
+def _k_f(value: float) -> float:
+    try:
+        return check_k_f(value)
+    except ConfigError as exc:
+        raise ValueError(str(exc)) from None
+
+
+TaskName = Annotated[str, Field(pattern=NAME_PATTERN), AfterValidator(_known_task)]
+KF = Annotated[
+    float,
+    Field(ge=K_F_RANGE[0], le=K_F_RANGE[1], allow_inf_nan=False, description="m/N"),
+    AfterValidator(_k_f),
+]
+
+
+class _Params(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RecordingRef(_Params):
+    """A stored recording, by name: `<data_dir>/<task>/<id>.mcap`."""
+
+    task: Name
+    id: Name
+
+
+class CollectParams(_Params):
+    """Stage 1: `n` scripted kinesthetic demos of `task` from seeds `seed`, `seed+1`, ..."""
+
+    task: TaskName
+    n: int = Field(1, ge=1, le=1000)
+    seed: Seed = 0
+
+
+class ReplayParams(_Params):
+    """Stage 2: replay a demo's targets with the impedance controller."""
+
+    recording: RecordingRef
+    k_f: KF = K_F_DEFAULT
+    targets: Literal["force_informed", "observed"] = "force_informed"
+    images: bool = False
+
+
+class SweepParams(_Params):
+    """The k_f sensitivity sweep of one demo; `workers` None = all cores."""
+
+    recording: RecordingRef
+    workers: int | None = Field(None, ge=1, le=256)
+
+
+class TrainParams(_Params):
+    """Train a policy on Stage-2 recordings of `task` (all of them unless `recordings`)."""
+
+    task: TaskName
+    recordings: list[Name] | None = Field(None, max_length=10_000)
+    observation: Literal["rgb_ft", "rgb_contact", "rgb", "state_ft", "state_contact", "state"] = (
+        "state_ft"
+    )
+    action: Literal["force_informed", "observed"] = "force_informed"
+    epochs: int = Field(100, ge=1, le=100_000)
+    seed: Seed = 0
+    run: Name | None = Field(None, description="policy run name; new one when omitted")
+    resume: bool = False
+
+
+class EvaluateParams(_Params):
+    """Closed-loop rollouts of the policy `run` from `n` fixed initial configurations."""
+
+    run: Name
+    n: int = Field(30, ge=1, le=1000)
+    variant: Name = "default"
+    seed: Seed = 0
+
+
+@dataclass(frozen=True)
+class JobContext:
+    """What `prepare` may consult: the data dir and a lister of stored recordings."""
+
+    data_dir: Path
+    recordings: Callable[[str, str], list[Path]]
+    """(task, stage) -> paths of the stored recordings of that task and stage."""
+
+
+Prepare = Callable[[Any, JobContext], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class JobKind:
+    """What `POST /api/jobs` can run: name, parameter model, function path, kwargs builder."""
+
+    name: str
+    params: type[BaseModel]
+    fn_path: str
+    prepare: Prepare
+    description: str = ""
+
+
+class JobKinds:
+    """Registry of job kinds by name."""
+
+    def __init__(self, kinds: tuple[JobKind, ...] = ()) -> None:
+        self._kinds: dict[str, JobKind] = {}
+        for kind in kinds:
+            self.register(kind)
+
+    def register(self, kind: JobKind) -> JobKind:
+        self._kinds[kind.name] = kind
+        return kind
+
+    def get(self, name: str) -> JobKind:
+        try:
+            return self._kinds[name]
+        except KeyError:
+            raise ConfigError(
+                f"unknown job kind {name!r}; allowed: {', '.join(self._kinds)}"
+            ) from None
+
+    def __iter__(self) -> Iterator[JobKind]:
+        return iter(self._kinds.values())
+
+
+def _recording(data_dir: Path, ref: RecordingRef) -> Path:
+    try:
+        return existing_recording(data_dir, ref.task, ref.id)
+    except NotFoundError as exc:
+        raise ConfigError(str(exc)) from None  # a bad reference in a request body: 422
+
+
+def _collect(p: CollectParams, ctx: JobContext) -> dict[str, Any]:
+    return {"task": p.task, "n": p.n, "seed": p.seed, "out_dir": ctx.data_dir / p.task}
+
+
+def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
+    return {
+        "recording_path": _recording(ctx.data_dir, p.recording),
+        "out_dir": ctx.data_dir / p.recording.task,
+        "k_f": p.k_f,
+        "targets": p.targets,
+        "images": p.images,
+    }
+
+
+def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
+    return {"recording_path": _recording(ctx.data_dir, p.recording), "workers": p.workers}
+
+
+def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
+    if p.recordings is None:
+        paths = ctx.recordings(p.task, "replay")
+    else:
+        paths = [_recording(ctx.data_dir, RecordingRef(task=p.task, id=r)) for r in p.recordings]
+    if not paths:
+        raise ConfigError(f"no Stage-2 (replay) recordings of task {p.task!r} to train on")
+    run = p.run or f"{p.task}-{p.observation}-{uuid.uuid4().hex[:8]}"
+    try:
+        out = policy_dir(ctx.data_dir, run)
+    except NotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    if p.resume and not out.is_dir():
+        raise ConfigError(f"cannot resume policy run {run!r}: it does not exist")
+    fields = ("observation", "action", "epochs", "seed", "resume")
+    return {"recordings": paths, "out_dir": out, **{f: getattr(p, f) for f in fields}}
+
+
+def _evaluate(p: EvaluateParams, ctx: JobContext) -> dict[str, Any]:
+    try:
+        checkpoint = policy_dir(ctx.data_dir, p.run)
+    except NotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    if not checkpoint.is_dir():
+        raise ConfigError(f"no policy run {p.run!r} under policies/")
+    return {
+        "checkpoint": checkpoint,
+        "out_dir": ctx.data_dir,
+        "n": p.n,
+        "variant": p.variant,
+        "seed": p.seed,
+    }
+
+
+def default_kinds() -> JobKinds:
+    """The built-in kinds: collect, replay, sweep, train, evaluate."""
+    return JobKinds(
+        (
+            JobKind(
+                "collect",
+                CollectParams,
+                "dexforce_core.pipeline:collect",
+                _collect,
+                "Stage-1 demos",
+            ),
+            JobKind(
+                "replay", ReplayParams, "dexforce_core.pipeline:replay", _replay, "Stage-2 replay"
+            ),
+            JobKind(
+                "sweep", SweepParams, "dexforce_core.pipeline:sweep", _sweep, "k_f sensitivity"
+            ),
+            JobKind("train", TrainParams, "dexforce_core.learn:train", _train, "train a policy"),
+            JobKind(
+                "evaluate", EvaluateParams, "dexforce_core.learn:evaluate", _evaluate, "rollouts"
+            ),
+        )
+    )

@@ -1,0 +1,79 @@
+"""/api/live: the live simulation session (409 "live session unavailable" without an adapter)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from server.deps import LiveDep, StoreDep
+from server.live import LiveSnapshot
+from server.schemas import (
+    LiveResetIn,
+    LiveStateOut,
+    LiveStepIn,
+    OperatorIn,
+    RecordingOut,
+    StopRecordingIn,
+)
+
+router = APIRouter(prefix="/live", tags=["live"])
+
+
+def _state(snap: LiveSnapshot) -> LiveStateOut:
+    frame = snap.frame
+    return LiveStateOut(
+        available=snap.available,
+        task=snap.task,
+        seed=snap.seed,
+        fingers=list(snap.fingers),
+        sim_time=snap.sim_time,
+        playing=snap.playing,
+        recording_id=snap.recording_id,
+        frames_recorded=snap.frames_recorded,
+        x_o=None if frame is None else frame.x_o.tolist(),
+        f=None if frame is None else frame.f.tolist(),
+        error=snap.error,
+    )
+
+
+@router.get("", response_model=LiveStateOut)
+def live_state(live: LiveDep) -> LiveStateOut:
+    return _state(live.snapshot())
+
+
+@router.post("/reset", response_model=LiveStateOut)
+def live_reset(body: LiveResetIn, live: LiveDep) -> LiveStateOut:
+    """Load a task at the initial configuration of `seed`, paused."""
+    return _state(live.reset(body.task, body.seed))
+
+
+@router.post("/play", response_model=LiveStateOut)
+def live_play(live: LiveDep) -> LiveStateOut:
+    return _state(live.play())
+
+
+@router.post("/pause", response_model=LiveStateOut)
+def live_pause(live: LiveDep) -> LiveStateOut:
+    return _state(live.pause())
+
+
+@router.post("/step", response_model=LiveStateOut)
+def live_step(body: LiveStepIn, live: LiveDep) -> LiveStateOut:
+    return _state(live.step(body.n))
+
+
+@router.put("/operator", response_model=LiveStateOut)
+def live_operator(body: OperatorIn, live: LiveDep) -> LiveStateOut:
+    """Where the simulated operator's hand points go (m, world), per active finger."""
+    return _state(live.set_operator_points({k: list(v) for k, v in body.points.items()}))
+
+
+@router.post("/recording/start", response_model=LiveStateOut)
+def live_record_start(live: LiveDep) -> LiveStateOut:
+    return _state(live.start_recording())
+
+
+@router.post("/recording/stop", response_model=RecordingOut)
+def live_record_stop(body: StopRecordingIn, live: LiveDep, store: StoreDep) -> RecordingOut:
+    """Finish the kinesthetic recording; returns the stored recording."""
+    path = live.stop_recording(body.success)
+    return RecordingOut.from_info(store.info(path.parent.name, path.stem))

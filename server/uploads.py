@@ -1,0 +1,101 @@
+"""`BodyDecoder`: an upload body, streamed chunk by chunk into a file.
+
+Two encodings: a raw body (any content type but multipart, e.g.
+`application/octet-stream`) is the file itself; `multipart/form-data` carries it in the
+part named `file` (other parts are ignored). Multipart is parsed incrementally with
+python-multipart, so no copy of the upload is ever held in memory or spooled outside
+the data dir.
+"""
+
+from __future__ import annotations
+
+from typing import BinaryIO
+
+from python_multipart.exceptions import MultipartParseError
+from python_multipart.multipart import MultipartParser, parse_options_header
+
+from dexforce_core.errors import ConfigError
+
+FILE_FIELD = b"file"
+
+
+class BodyDecoder:
+    """Feeds body chunks of one request into `out`; see the module docstring."""
+
+    def __init__(self, content_type: str | None, out: BinaryIO) -> None:
+        self.out = out
+        self.filename: str | None = None
+        self.bytes_written = 0
+        mime, options = parse_options_header(content_type or "application/octet-stream")
+        self._parser: MultipartParser | None = None
+        if mime == b"multipart/form-data":
+            boundary = options.get(b"boundary")
+            if not boundary:
+                raise ConfigError("multipart/form-data body without a boundary")
+            self._parser = self._multipart(boundary)
+        self._found = self._parser is None  # a raw body is the file
+
+    def feed(self, chunk: bytes) -> None:
+        if self._parser is None:
+            self._write(chunk)
+            return
+        try:
+            self._parser.write(chunk)
+        except MultipartParseError as exc:
+            raise ConfigError(f"malformed multipart body: {exc}") from None
+
+    def finish(self) -> None:
+        """End of body; ConfigError if a multipart body had no `file` part."""
+        if self._parser is not None:
+            try:
+                self._parser.finalize()
+            except MultipartParseError as exc:
+                raise ConfigError(f"malformed multipart body: {exc}") from None
+        if not self._found:
+            raise ConfigError("multipart upload has no part named 'file'")
+
+    def _write(self, data: bytes) -> None:
+        self.out.write(data)
+        self.bytes_written += len(data)
+
+    def _multipart(self, boundary: bytes) -> MultipartParser:
+        state = {"field": b"", "value": b"", "headers": {}, "active": False}
+
+        def on_part_begin() -> None:
+            state["headers"] = {}
+
+        def on_header_field(data: bytes, start: int, end: int) -> None:
+            state["field"] += data[start:end]
+
+        def on_header_value(data: bytes, start: int, end: int) -> None:
+            state["value"] += data[start:end]
+
+        def on_header_end() -> None:
+            state["headers"][state["field"].lower()] = state["value"]
+            state["field"], state["value"] = b"", b""
+
+        def on_headers_finished() -> None:
+            _, opts = parse_options_header(state["headers"].get(b"content-disposition", b""))
+            state["active"] = not self._found and opts.get(b"name") == FILE_FIELD
+            if state["active"]:
+                self._found = True
+                name = opts.get(b"filename")
+                self.filename = name.decode("utf-8", "replace") if name else None
+
+        def on_part_data(data: bytes, start: int, end: int) -> None:
+            if state["active"]:
+                self._write(data[start:end])
+
+        def on_part_end() -> None:
+            state["active"] = False
+
+        callbacks = {
+            "on_part_begin": on_part_begin,
+            "on_header_field": on_header_field,
+            "on_header_value": on_header_value,
+            "on_header_end": on_header_end,
+            "on_headers_finished": on_headers_finished,
+            "on_part_data": on_part_data,
+            "on_part_end": on_part_end,
+        }
+        return MultipartParser(boundary, callbacks)  # type: ignore[arg-type]
