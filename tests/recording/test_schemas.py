@@ -1,0 +1,99 @@
+"""Messages validate against Foxglove's JSON Schemas (../shared/foxglove-schemas) and ours."""
+
+from __future__ import annotations
+
+import json
+
+import jsonschema
+import numpy as np
+import pytest
+from conftest import foxglove_schema_dir
+
+from dexforce_core.recording import RecordingReader
+from dexforce_core.recording import topics as tp
+
+FOXGLOVE = foxglove_schema_dir()
+needs_foxglove = pytest.mark.skipif(FOXGLOVE is None, reason="../shared/foxglove-schemas not found")
+
+
+def _foxglove_schema(schema_name: str) -> dict:
+    return json.loads((FOXGLOVE / f"{schema_name.removeprefix('foxglove.')}.json").read_text())
+
+
+def _messages(path) -> dict[str, list[dict]]:
+    out: dict[str, list[dict]] = {}
+    with RecordingReader(path) as rec:
+        for topic, _, data in rec.messages():
+            out.setdefault(topic, []).append(json.loads(data))
+    return out
+
+
+def _recording_with_events(recording):
+    from dexforce_core.recording import Annotation, annotate
+
+    annotate(
+        recording,
+        success="success",
+        notes="ok",
+        trim=(0.1, 1.5),
+        events=[Annotation(0.2, 0.4, "lift")],
+    )
+    return recording
+
+
+@needs_foxglove
+def test_foxglove_topics_validate_against_foxglove_schemas(recording):
+    messages = _messages(_recording_with_events(recording))
+    foxglove_topics = [s for s in tp.TOPICS.values() if s.schema_name.startswith("foxglove.")]
+    assert {s.topic for s in foxglove_topics} <= set(messages)
+    for spec in foxglove_topics:
+        validator = jsonschema.Draft202012Validator(_foxglove_schema(spec.schema_name))
+        for msg in messages[spec.topic]:
+            validator.validate(msg)
+
+
+def test_every_topic_validates_against_our_schema(recording):
+    messages = _messages(_recording_with_events(recording))
+    for topic, msgs in messages.items():
+        schema = tp.schema_dict(tp.TOPICS[topic].schema_name)
+        jsonschema.Draft202012Validator.check_schema(schema)
+        validator = jsonschema.Draft202012Validator(schema)
+        for msg in msgs:
+            validator.validate(msg)
+
+
+@needs_foxglove
+def test_our_foxglove_schemas_match_foxglove_titles_and_required_fields():
+    """Drift check: the schema we embed under a Foxglove name is that schema's subset."""
+    for spec in tp.TOPICS.values():
+        if not spec.schema_name.startswith("foxglove."):
+            continue
+        ours, theirs = tp.schema_dict(spec.schema_name), _foxglove_schema(spec.schema_name)
+        assert ours["title"] == theirs["title"] == spec.schema_name
+        assert set(ours["required"]) == set(theirs["required"])
+        assert set(ours["properties"]) == set(theirs["properties"])
+
+
+def _rotate(q_xyzw: dict, v: np.ndarray) -> np.ndarray:
+    x, y, z, w = (q_xyzw[k] for k in "xyzw")
+    u = np.array([x, y, z])
+    return v + 2 * w * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
+
+
+def test_quaternions_are_xyzw_in_foxglove_messages_and_arrows_point_along_force(recording):
+    messages = _messages(recording)
+    with RecordingReader(recording) as rec:
+        a = rec.arrays()
+    [palm] = [t for t in messages[tp.TF][7]["transforms"] if t["child_frame_id"] == "palm"]
+    w, x, y, z = a["links/palm/quat"][7]
+    assert palm["rotation"] == {"x": x, "y": y, "z": z, "w": w}
+    [cube] = [t for t in messages[tp.TF][7]["transforms"] if t["child_frame_id"] == "object/cube"]
+    assert cube["translation"] == dict(zip("xyz", a["objects/cube/pos"][7].tolist(), strict=True))
+    [forces] = [e for e in messages[tp.SCENE][7]["entities"] if e["id"] == "forces"]
+    for arrow, f in zip(forces["arrows"], a["f"][7], strict=True):
+        direction = _rotate(arrow["pose"]["orientation"], np.array([1.0, 0.0, 0.0]))
+        np.testing.assert_allclose(direction, f / np.linalg.norm(f), atol=1e-12)
+        length = arrow["shaft_length"] + arrow["head_length"]
+        assert length == pytest.approx(0.02 * np.linalg.norm(f))
+    [spheres] = [e for e in messages[tp.SCENE][7]["entities"] if e["id"] == "fingertips"]
+    assert [s["pose"]["position"]["x"] for s in spheres["spheres"]] == a["x_o"][7, :, 0].tolist()
