@@ -1,4 +1,7 @@
-"""Shared helpers for the recording tests: deterministic frames and small recordings."""
+"""Helpers of the recording tests: deterministic frames and small recordings.
+
+(Not in conftest.py: other test folders import their own `conftest` by name.)
+"""
 
 from __future__ import annotations
 
@@ -6,7 +9,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from dexforce_core.recording import Frame, RecordingMeta, RecordingWriter
 
@@ -84,7 +86,6 @@ def write(path: Path, frames: list[Frame], meta: RecordingMeta | None = None, **
     return path
 
 
-@pytest.fixture
-def recording(tmp_path: Path) -> Path:
+def demo_recording(tmp_path: Path) -> Path:
     """A 2 s replay: 4 fingers, targets, one object, 3 links, an image every 3rd frame."""
     return write(tmp_path / "demo.mcap", make_frames(60, image_every=3))

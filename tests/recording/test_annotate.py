@@ -10,6 +10,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from rec_helpers import demo_recording
 
 from dexforce_core.errors import ConfigError, RecordingError
 from dexforce_core.recording import Annotation, RecordingReader, annotate, salvage_dir
@@ -22,7 +23,8 @@ def _content(path):
         return rec.arrays(), [m for m in rec.messages() if m[0] != tp.EVENTS]
 
 
-def test_labels_persist_in_meta_and_events(recording):
+def test_labels_persist_in_meta_and_events(tmp_path):
+    recording = demo_recording(tmp_path)
     arrays, messages = _content(recording)
     annotate(
         recording,
@@ -58,14 +60,16 @@ def test_labels_persist_in_meta_and_events(recording):
         ({"events": ["lift"]}, "Annotation"),
     ],
 )
-def test_bad_labels_change_nothing(recording, kw, match):
+def test_bad_labels_change_nothing(tmp_path, kw, match):
+    recording = demo_recording(tmp_path)
     before = recording.read_bytes()
     with pytest.raises(ConfigError, match=match):
         annotate(recording, **kw)
     assert recording.read_bytes() == before
 
 
-def test_failing_rename_leaves_the_original(recording, monkeypatch):
+def test_failing_rename_leaves_the_original(tmp_path, monkeypatch):
+    recording = demo_recording(tmp_path)
     before = recording.read_bytes()
 
     def boom(src, dst):
@@ -81,7 +85,8 @@ def test_failing_rename_leaves_the_original(recording, monkeypatch):
         assert rec.meta.success is None
 
 
-def test_failure_mid_write_leaves_the_original(recording, monkeypatch):
+def test_failure_mid_write_leaves_the_original(tmp_path, monkeypatch):
+    recording = demo_recording(tmp_path)
     before = recording.read_bytes()
     calls = []
     original_add = ChunkedMcapWriter.add
@@ -99,7 +104,8 @@ def test_failure_mid_write_leaves_the_original(recording, monkeypatch):
     assert sorted(p.name for p in recording.parent.iterdir()) == ["demo.mcap"]
 
 
-def test_process_killed_before_rename_leaves_the_original(recording):
+def test_process_killed_before_rename_leaves_the_original(tmp_path):
+    recording = demo_recording(tmp_path)
     """A real crash: the annotating process dies (SIGKILL) just before the rename."""
     before = recording.read_bytes()
     script = textwrap.dedent(

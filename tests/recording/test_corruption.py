@@ -6,8 +6,8 @@ import contextlib
 
 import numpy as np
 import pytest
-from conftest import JOINTS, make_frames, make_meta
 from mcap.writer import Writer
+from rec_helpers import JOINTS, demo_recording, make_frames, make_meta
 
 from dexforce_core.errors import RecordingError
 from dexforce_core.recording import RecordingReader, salvage
@@ -142,7 +142,8 @@ def test_contract_violations(tmp_path, topics, match):
         _read_everything(path, validate=True)
 
 
-def test_arrays_attachment_that_disagrees_with_topics_is_rejected_by_validate(tmp_path, recording):
+def test_arrays_attachment_that_disagrees_with_topics_is_rejected_by_validate(tmp_path):
+    recording = demo_recording(tmp_path)
     with RecordingReader(recording) as rec:
         arrays = {k: v.copy() for k, v in rec.arrays().items()}
         messages = list(rec.messages())

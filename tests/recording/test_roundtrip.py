@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 import pytest
-from conftest import JOINTS, SCENE_XML, make_frames, make_meta, write
 from mcap.reader import make_reader
+from rec_helpers import JOINTS, SCENE_XML, demo_recording, make_frames, make_meta, write
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.recording import Frame, RecordingReader, RecordingWriter
@@ -27,7 +27,8 @@ def _assert_frame_equal(got: Frame, want: Frame) -> None:
             np.testing.assert_array_equal(getattr(got, kind)[name][1], quat)
 
 
-def test_every_array_round_trips_exactly(recording):
+def test_every_array_round_trips_exactly(tmp_path):
+    recording = demo_recording(tmp_path)
     frames = make_frames(60, image_every=3)
     with RecordingReader(recording) as rec:
         a = rec.arrays()
@@ -51,7 +52,8 @@ def test_every_array_round_trips_exactly(recording):
             a["x_o"][0, 0, 0] = 1.0  # the cached arrays are read-only
 
 
-def test_topics_decode_to_the_same_arrays(recording):
+def test_topics_decode_to_the_same_arrays(tmp_path):
+    recording = demo_recording(tmp_path)
     """The arrays attachment and the JSON topics (what validate=True decodes) agree."""
     with RecordingReader(recording) as fast, RecordingReader(recording, validate=True) as slow:
         a, b = fast.arrays(), slow.arrays()
@@ -60,7 +62,8 @@ def test_topics_decode_to_the_same_arrays(recording):
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
 
 
-def test_frame_at_is_the_frame_at_or_before(recording):
+def test_frame_at_is_the_frame_at_or_before(tmp_path):
+    recording = demo_recording(tmp_path)
     frames = make_frames(60, image_every=3)
     with RecordingReader(recording) as rec:
         _assert_frame_equal(rec.frame_at(frames[10].t), frames[10])
@@ -88,7 +91,8 @@ def test_kinesthetic_two_fingers_operator_png_images(tmp_path):
         np.testing.assert_array_equal(rec.image_at(frames[6].t - 0.02), frames[6].image)
 
 
-def test_jpeg_images_are_close(recording):
+def test_jpeg_images_are_close(tmp_path):
+    recording = demo_recording(tmp_path)
     frames = make_frames(60, image_every=3)
     with RecordingReader(recording) as rec:
         image = rec.image_at(frames[9].t)
@@ -123,7 +127,8 @@ def test_finish_labels_outcome_and_events(tmp_path):
         )
 
 
-def test_mcap_level_contract(recording):
+def test_mcap_level_contract(tmp_path):
+    recording = demo_recording(tmp_path)
     """Timestamps, encodings, compression and metadata as the issue specifies."""
     with open(recording, "rb") as f:
         reader = make_reader(f)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import make_frames, write
+from rec_helpers import demo_recording, make_frames, write
 
 from dexforce_core.errors import RecordingError
 from dexforce_core.recording import RecordingReader, salvage, salvage_dir
@@ -22,7 +22,7 @@ WRITER_SCRIPT = textwrap.dedent(
     """
     import sys, time
     sys.path.insert(0, {here!r})
-    from conftest import JOINTS, SCENE_XML, make_frames, make_meta
+    from rec_helpers import JOINTS, SCENE_XML, make_frames, make_meta
     from dexforce_core.recording import RecordingWriter
 
     writer = RecordingWriter({path!r}, make_meta(), joint_names=JOINTS, scene_xml=SCENE_XML)
@@ -82,7 +82,8 @@ def test_salvage_of_a_cut_file_keeps_frames_every_topic_reached(tmp_path):
                 np.testing.assert_array_equal(a[key], full[key][:n], err_msg=key)
 
 
-def test_salvage_refusals(tmp_path, recording):
+def test_salvage_refusals(tmp_path):
+    recording = demo_recording(tmp_path)
     header_only = tmp_path / "empty.mcap.partial"
     header_only.write_bytes(recording.read_bytes()[:40])
     with pytest.raises(RecordingError, match="no 'dexforce' metadata"):

@@ -7,9 +7,9 @@ import json
 import jsonschema
 import numpy as np
 import pytest
-from conftest import foxglove_schema_dir
+from rec_helpers import demo_recording, foxglove_schema_dir
 
-from dexforce_core.recording import RecordingReader
+from dexforce_core.recording import Annotation, RecordingReader, annotate
 from dexforce_core.recording import topics as tp
 
 FOXGLOVE = foxglove_schema_dir()
@@ -28,9 +28,9 @@ def _messages(path) -> dict[str, list[dict]]:
     return out
 
 
-def _recording_with_events(recording):
-    from dexforce_core.recording import Annotation, annotate
-
+def _annotated_recording(tmp_path):
+    """The demo recording with every kind of /events message."""
+    recording = demo_recording(tmp_path)
     annotate(
         recording,
         success="success",
@@ -42,8 +42,8 @@ def _recording_with_events(recording):
 
 
 @needs_foxglove
-def test_foxglove_topics_validate_against_foxglove_schemas(recording):
-    messages = _messages(_recording_with_events(recording))
+def test_foxglove_topics_validate_against_foxglove_schemas(tmp_path):
+    messages = _messages(_annotated_recording(tmp_path))
     foxglove_topics = [s for s in tp.TOPICS.values() if s.schema_name.startswith("foxglove.")]
     assert {s.topic for s in foxglove_topics} <= set(messages)
     for spec in foxglove_topics:
@@ -52,8 +52,8 @@ def test_foxglove_topics_validate_against_foxglove_schemas(recording):
             validator.validate(msg)
 
 
-def test_every_topic_validates_against_our_schema(recording):
-    messages = _messages(_recording_with_events(recording))
+def test_every_topic_validates_against_our_schema(tmp_path):
+    messages = _messages(_annotated_recording(tmp_path))
     for topic, msgs in messages.items():
         schema = tp.schema_dict(tp.TOPICS[topic].schema_name)
         jsonschema.Draft202012Validator.check_schema(schema)
@@ -80,7 +80,8 @@ def _rotate(q_xyzw: dict, v: np.ndarray) -> np.ndarray:
     return v + 2 * w * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
 
 
-def test_quaternions_are_xyzw_in_foxglove_messages_and_arrows_point_along_force(recording):
+def test_quaternions_are_xyzw_in_foxglove_messages_and_arrows_point_along_force(tmp_path):
+    recording = demo_recording(tmp_path)
     messages = _messages(recording)
     with RecordingReader(recording) as rec:
         a = rec.arrays()

@@ -7,8 +7,8 @@ import json
 
 import numpy as np
 import pytest
-from conftest import JOINTS, make_frames, make_meta, write
 from mcap.reader import make_reader
+from rec_helpers import JOINTS, make_frames, make_meta, write
 
 from dexforce_core.errors import ConfigError, RecordingError
 from dexforce_core.recording import RecordingMeta, RecordingReader, RecordingWriter, salvage
