@@ -2,9 +2,11 @@
 
 The recording: `minutes` of 30 Hz frames of a replay with 4 fingers, 16 joints, one
 object and 17 hand links (/tf), no images. Reported: write throughput and per-frame
-cost as a fraction of the 30 Hz loop budget (33.3 ms), time to open and load every
-array, p95 of 200 random `frame_at` seeks, salvage of the file cut in the middle, and
-(on a short separate recording with 128x128 images) `image_at` latency.
+cost (wall and process CPU time: on a shared machine the wall time includes waiting for
+a core) as a fraction of the 30 Hz loop budget (33.3 ms), time to open and load every
+array, p95 of 200 random `frame_at` seeks, salvage of the file cut in the middle of its
+messages, and (on a separate recording of up to 20 s with 128x128 images) `image_at`
+latency. Times are in ms unless the key ends in `_s`.
 """
 
 from __future__ import annotations
@@ -68,15 +70,15 @@ def _meta(seed: int = 0) -> RecordingMeta:
     return RecordingMeta(task="bench", seed=seed, stage="replay", fingers=FINGERS, k_f=0.0045)
 
 
-def _write(path: Path, n_frames: int, image_hw: int | None = None) -> np.ndarray:
-    """Write the synthetic recording; returns per-frame `write` times (s)."""
-    times = np.empty(n_frames)
+def _write(path: Path, n_frames: int, image_hw: int | None = None):
+    """Write the synthetic recording; returns (wall, CPU) seconds of each `write`, writer."""
+    wall, cpu = np.empty(n_frames), np.empty(n_frames)
     writer = RecordingWriter(path, _meta(), joint_names=JOINT_NAMES, scene_xml="<mujoco/>")
     for i, frame in enumerate(synthetic_frames(n_frames, image_hw=image_hw)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         writer.write(frame)
-        times[i] = time.perf_counter() - t0
-    return times, writer
+        wall[i], cpu[i] = time.perf_counter() - t0, time.process_time() - c0
+    return wall, cpu, writer
 
 
 def _seeks(path: Path, n: int, rng: np.random.Generator) -> dict:
@@ -97,13 +99,13 @@ def _seeks(path: Path, n: int, rng: np.random.Generator) -> dict:
 
 
 def run(minutes: float = 5.0) -> dict:
-    """Run the benchmark; returns a flat dict of numbers (times in ms unless named _s)."""
+    """Run the benchmark on `minutes` of synthetic frames; returns a flat dict of numbers."""
     n_frames = max(int(minutes * 60 * RATE_HZ), 10)
     rng = np.random.default_rng(0)
     work = Path(tempfile.mkdtemp(prefix="dexforce-bench-recording-"))
     try:
         path = work / "bench.mcap"
-        times, writer = _write(path, n_frames)
+        times, cpu, writer = _write(path, n_frames)
         t0 = time.perf_counter()
         writer.finish()
         finish_s = time.perf_counter() - t0
@@ -130,7 +132,9 @@ def run(minutes: float = 5.0) -> dict:
             "write_mean_ms": 1e3 * times.mean(),
             "write_p99_ms": 1e3 * np.percentile(times, 99),
             "write_max_ms": 1e3 * times.max(),
+            "write_cpu_mean_ms": 1e3 * cpu.mean(),
             "overhead_fraction_of_30hz_budget": times.mean() / budget,
+            "overhead_cpu_fraction_of_30hz_budget": cpu.mean() / budget,
             "finish_s": finish_s,
             "open_ms": open_ms,
             "load_all_arrays_ms": load_ms,
@@ -154,7 +158,7 @@ def _messages_end(path: Path) -> int:
 
 def _image_bench(work: Path, rng: np.random.Generator, seconds: float = 20.0) -> dict:
     path = work / "images.mcap"
-    times, writer = _write(path, max(int(seconds * RATE_HZ), 2), image_hw=128)
+    times, _, writer = _write(path, max(int(seconds * RATE_HZ), 2), image_hw=128)
     writer.finish()
     with RecordingReader(path) as rec:
         lat = []

@@ -9,6 +9,7 @@ keep (nothing is cut: consumers read `RecordingReader.trim`), plus the given eve
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -64,8 +65,9 @@ def annotate(
         t_span = (float(arrays["t"][0]), float(arrays["t"][-1]))
         kept = [e for e in rec.events() if e.kind not in _DERIVED_KINDS]
         all_events = sorted([*kept, *_derived_events(meta, t_span), *events], key=lambda e: e.t0)
-        copied = [m for m in rec.messages() if m[0] != tp.EVENTS]
-        messages = copied + [(tp.EVENTS, e.log_time_ns, e.to_message()) for e in all_events]
+        copied = (m for m in rec.messages() if m[0] != tp.EVENTS)  # streamed, not held
+        added = [(tp.EVENTS, e.log_time_ns, e.to_message()) for e in all_events]
+        messages = itertools.chain(copied, added)
 
         def write(tmp: Path) -> None:
             write_recording(tmp, meta, rec.joint_names, rec.scene_xml, messages, dict(arrays))

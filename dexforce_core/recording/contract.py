@@ -12,6 +12,7 @@ from mcap.summary import Summary
 from dexforce_core.errors import RecordingError
 from dexforce_core.recording import topics as tp
 from dexforce_core.recording.decode import Message, loads
+from dexforce_core.recording.events import Annotation
 
 _REQUIRED_KEYS = ("t", "x_o", "f", "moment", "contact", "q", "qd", "tau")
 
@@ -75,9 +76,12 @@ def check_messages(messages: Sequence[Message]) -> None:
     for topic, _, data in messages:
         by_topic.setdefault(topic, []).append(data)
     for topic, payloads in by_topic.items():
-        if topic in (tp.SCENE, tp.EVENTS, tp.CAMERA):
+        if topic in (tp.SCENE, tp.CAMERA):
             for data in payloads:
                 loads(data)
+        elif topic == tp.EVENTS:
+            for data in payloads:
+                Annotation.from_message(data)
         schema = tp.schema_dict(tp.TOPICS[topic].schema_name)
         for data in {0: payloads[0], -1: payloads[-1]}.values():
             error = jsonschema.exceptions.best_match(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
+from functools import cache
 from importlib import metadata as _pkg_metadata
 
 from dexforce_core.errors import ConfigError
@@ -33,6 +34,7 @@ _STRING_FIELDS = frozenset(
 )
 
 
+@cache
 def software_version() -> str:
     """Version of the installed DexForce Studio package, "0.1.0" when not installed."""
     try:
@@ -123,8 +125,6 @@ class RecordingMeta:
         missing = [n for n in ("task", "seed", "stage", "fingers") if n not in kwargs]
         if missing:
             raise ConfigError(f"metadata record lacks {', '.join(missing)}")
-        if isinstance(kwargs["fingers"], list):
-            kwargs["fingers"] = tuple(kwargs["fingers"])
         return cls(**kwargs)  # type: ignore[arg-type]
 
 

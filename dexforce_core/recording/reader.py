@@ -33,6 +33,9 @@ from dexforce_core.recording.integrity import check_integrity
 from dexforce_core.recording.meta import METADATA_NAME, RecordingMeta
 from dexforce_core.validate import finite_float
 
+MAX_IMAGE_PIXELS = 4096 * 4096
+"""Largest wrist image `image_at` decodes (guards against decompression bombs in uploads)."""
+
 
 class RecordingReader:
     """Reads one recording; a context manager (closes the file). Thread-safe.
@@ -46,7 +49,7 @@ class RecordingReader:
 
     def __init__(self, path: Path | str, *, validate: bool = False) -> None:
         self.path = Path(path)
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self._arrays: dict[str, np.ndarray] | None = None
         with read_guard(self.path, "open recording"):
             if validate:
@@ -230,4 +233,8 @@ def _decode_image(data: bytes) -> np.ndarray:
     with Image.open(io.BytesIO(base64.b64decode(msg["data"], validate=True))) as img:
         if img.format not in ("JPEG", "PNG"):
             raise RecordingError(f"wrist image format {img.format}; allowed: JPEG, PNG")
+        if img.width * img.height > MAX_IMAGE_PIXELS:
+            raise RecordingError(
+                f"wrist image of {img.width}x{img.height} px exceeds {MAX_IMAGE_PIXELS} px"
+            )
         return np.asarray(img.convert("RGB"))
