@@ -131,13 +131,17 @@ def _per_finger(field: str, key: str):
 
 
 def _objects(msgs: list[dict], _fingers, _joints) -> dict[str, np.ndarray]:
-    names = list(msgs[0]["objects"])
-    if any(list(m["objects"]) != names for m in msgs):
-        raise ValueError(f"object names change between frames (first frame: {names})")
+    names = [o["name"] for o in msgs[0]["objects"]]
+    if len(set(names)) < len(names) or any(
+        [o["name"] for o in m["objects"]] != names for m in msgs
+    ):
+        raise ValueError(f"object names must be unique and the same every frame (first: {names})")
+    pos = _array([[o["position"] for o in m["objects"]] for m in msgs], (len(names), 3), "position")
+    quat = _array([[o["quat_wxyz"] for o in m["objects"]] for m in msgs], (len(names), 4), "quat")
     out = {}
-    for n in names:
-        out[f"objects/{n}/pos"] = _array([m["objects"][n]["position"] for m in msgs], (3,), n)
-        out[f"objects/{n}/quat"] = _array([m["objects"][n]["quat_wxyz"] for m in msgs], (4,), n)
+    for k, n in enumerate(names):
+        out[f"objects/{n}/pos"] = pos[:, k].copy()
+        out[f"objects/{n}/quat"] = quat[:, k].copy()
     return out
 
 

@@ -93,9 +93,10 @@ def frame_messages(row: dict[str, np.ndarray], layout: FrameLayout, k_f: float |
         out.append((tp.OPERATOR, _dumps({"points": points})))
     if layout.objects:
         pos, quat = row["objects/pos"].tolist(), row["objects/quat"].tolist()
-        poses = {
-            n: {"position": pos[k], "quat_wxyz": quat[k]} for k, n in enumerate(layout.objects)
-        }
+        poses = [
+            {"name": n, "position": pos[k], "quat_wxyz": quat[k]}
+            for k, n in enumerate(layout.objects)
+        ]
         out.append((tp.OBJECTS, _dumps({"objects": poses})))
     if layout.links or layout.objects:
         out.append((tp.TF, _transforms(row, layout, st)))

@@ -3,7 +3,10 @@
 Schemas are JSON Schemas in the package-data folder `schemas/` (schema encoding
 `jsonschema`, message encoding `json`). Foxglove topics use Foxglove's well-known
 schema names, with a schema of ours that accepts a subset of what Foxglove's accepts,
-so Foxglove and Lichtblick draw a recording with no extension.
+so Foxglove and Lichtblick draw a recording with no extension. Foxglove turns each
+schema into datatypes and rejects what it cannot map: every object schema lists its
+"properties" (so per-name maps with free keys are arrays of {"name": ...} instead) and
+every array has typed, non-array items (tests/recording/test_schemas.py checks this).
 
 Chunk groups: the writer closes separate chunks for the state topics, the 3D-view topics,
 images and events, so that reading one kind of data decompresses only its chunks.

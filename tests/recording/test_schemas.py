@@ -98,3 +98,44 @@ def test_quaternions_are_xyzw_in_foxglove_messages_and_arrows_point_along_force(
         assert length == pytest.approx(0.02 * np.linalg.norm(f))
     [spheres] = [e for e in messages[tp.SCENE][7]["entities"] if e["id"] == "fingertips"]
     assert [s["pose"]["position"]["x"] for s in spheres["spheres"]] == a["x_o"][7, :, 0].tolist()
+
+
+_FIELD_TYPES = ("boolean", "string", "number", "integer", "object", "array")
+
+
+def _foxglove_can_parse(schema: dict, where: str = "root") -> None:
+    """The structural rules of Foxglove's `parseJsonSchema` (foxglove/studio, mcap-support),
+    which turns a JSON Schema into the datatypes its panels use: every object has
+    "properties"; every field has a supported "type" (or a oneOf of numeric consts);
+    array items have a supported type (no nested arrays); only base64 contentEncoding."""
+    assert schema.get("type") == "object", f"{where}: not an object schema"
+    for name, field in schema["properties"].items():
+        path = f"{where}.{name}"
+        if isinstance(field.get("oneOf"), list):
+            assert all(isinstance(alt.get("const"), int) for alt in field["oneOf"]), path
+            continue
+        assert field.get("type") in _FIELD_TYPES, f"{path}: unsupported type"
+        if field["type"] == "string":
+            assert field.get("contentEncoding") in (None, "base64"), path
+        elif field["type"] == "object":
+            _foxglove_can_parse(field, path)
+        elif field["type"] == "array":
+            item = field.get("items", {})
+            assert item.get("type") in _FIELD_TYPES[:-1], f"{path}: unsupported array items"
+            if item["type"] == "string":
+                assert "contentEncoding" not in item, path
+            elif item["type"] == "object":
+                _foxglove_can_parse(item, path)
+
+
+def test_foxglove_can_parse_every_schema_we_write():
+    for spec in tp.TOPICS.values():
+        _foxglove_can_parse(tp.schema_dict(spec.schema_name), spec.schema_name)
+
+
+@needs_foxglove
+def test_foxglove_parser_rules_accept_foxglove_own_schemas():
+    """Checks the rules above against the schemas Foxglove itself ships."""
+    for spec in tp.TOPICS.values():
+        if spec.schema_name.startswith("foxglove."):
+            _foxglove_can_parse(_foxglove_schema(spec.schema_name), spec.schema_name)
