@@ -43,13 +43,12 @@ def synthetic_frames(
     f = 1.5 * np.maximum(wave, 0.0) + 0.01 * rng.standard_normal(wave.shape)
     q = 0.5 * np.sin(t[:, None] + np.arange(16))
     quat = np.array([1.0, 0.0, 0.0, 0.0])
-    yy, xx = np.mgrid[0:image_hw, 0:image_hw] if image_hw else (None, None)
+    yy, xx = np.mgrid[0 : image_hw or 1, 0 : image_hw or 1]
     for i in range(n_frames):
         image = None
-        if image_hw:
-            image = np.stack([(xx + i) % 256, yy % 256, np.full_like(xx, 128)], axis=-1).astype(
-                np.uint8
-            )
+        if image_hw:  # a gradient that scrolls: compresses like a camera image, not like noise
+            image = np.stack([(xx + i) % 256, yy % 256, np.full_like(xx, 128)], axis=-1)
+            image = image.astype(np.uint8)
         yield Frame(
             t=float(t[i]),
             x_o=x_o[i],
@@ -153,7 +152,8 @@ def _messages_end(path: Path) -> int:
     """File offset where the messages end (the arrays attachment written by `finish`)."""
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
-    return min(i.offset for i in summary.attachment_indexes if i.name == ATTACHMENT_NAME)
+    indexes = summary.attachment_indexes if summary is not None else []
+    return min(i.offset for i in indexes if i.name == ATTACHMENT_NAME)
 
 
 def _image_bench(work: Path, rng: np.random.Generator, seconds: float = 20.0) -> dict:

@@ -15,6 +15,7 @@ import json
 import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from mcap.reader import make_reader
@@ -52,6 +53,7 @@ class RecordingReader:
         self._lock = threading.RLock()
         self._arrays: dict[str, np.ndarray] | None = None
         with read_guard(self.path, "open recording"):
+            self._file: BinaryIO
             if validate:
                 data = self.path.read_bytes()
                 check_integrity(data)

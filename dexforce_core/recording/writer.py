@@ -127,7 +127,7 @@ class RecordingWriter:
             ConfigError: invalid label, or no frame was written (use `abort`).
         """
         self._check_open()
-        if self.n_frames == 0:
+        if self._layout is None or self.n_frames == 0:
             raise ConfigError(f"{self.path}: no frame written; call abort() to discard")
         if success is not None or reason is not None:
             self.meta = replace(

@@ -7,7 +7,7 @@ import json
 import jsonschema
 import numpy as np
 import pytest
-from rec_helpers import demo_recording, foxglove_schema_dir
+from rec_helpers import demo_recording, foxglove_schema_dir, make_frames, write
 
 from dexforce_core.recording import Annotation, RecordingReader, annotate
 from dexforce_core.recording import topics as tp
@@ -139,3 +139,16 @@ def test_foxglove_parser_rules_accept_foxglove_own_schemas():
     for spec in tp.TOPICS.values():
         if spec.schema_name.startswith("foxglove."):
             _foxglove_can_parse(_foxglove_schema(spec.schema_name), spec.schema_name)
+
+
+def test_arrow_orientation_edge_cases(tmp_path):
+    """f along -x needs a half turn (the generic formula divides by zero); f = 0: no arrow."""
+    [frame] = make_frames(1)
+    frame.f = np.array([[-2.0, 0.0, 0.0], [0.0, 0.0, 3.0], [0.0, 0.0, 0.0], [1e-3, -1e-3, 0.0]])
+    path = write(tmp_path / "a.mcap", [frame])
+    [scene] = _messages(path)[tp.SCENE]
+    [forces] = [e for e in scene["entities"] if e["id"] == "forces"]
+    assert len(forces["arrows"]) == 3
+    for arrow, f in zip(forces["arrows"], frame.f[[0, 1, 3]], strict=True):
+        direction = _rotate(arrow["pose"]["orientation"], np.array([1.0, 0.0, 0.0]))
+        np.testing.assert_allclose(direction, f / np.linalg.norm(f), atol=1e-12)
