@@ -3,8 +3,9 @@
 The file is written as `<path>.partial`; chunks close on size or every
 `flush_interval_s` of wall time and go to the OS, so a killed process loses at most
 the last interval (recover with `salvage`). `finish` writes the summary and the arrays
-attachment, fsyncs and renames to `<path>` atomically. Checked only on `write` calls:
-a writer that receives no frames flushes nothing new.
+attachment, fsyncs and renames to `<path>` atomically. The interval is checked on each
+`write` (no background thread): frames written just before the loop stalls stay
+buffered until the next `write`, `finish` or `abort(keep=True)`.
 """
 
 from __future__ import annotations
