@@ -1,0 +1,122 @@
+"""Per-frame observation and action features of one episode, for each paper variant.
+
+An episode is a dict of numpy arrays sampled at 30 Hz, all with the same length T:
+
+    "t" (T,) s; "x_o" (T, n, 3) observed fingertip positions, m, world;
+    "f" (T, n, 3) contact force of each fingertip on the object, N, world;
+    "moment" (T, n, 3) N m; "targets" (T, n, 3) force-informed targets x_f, m, world;
+    optional "contact" (T, n) bool; "image" (T, H, W, 3) uint8; "object_pose" (T, 7)
+    position (m) + quaternion wxyz.
+
+Binary contact is the paper's definition, `|f| > threshold` (0.55 N), computed from
+`f` so that it matches what the F/T sensor reads; the simulator's `contact` flag is
+not used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from dexforce_core.errors import ConfigError
+
+Episode = Mapping[str, np.ndarray]
+
+# Which per-finger signals each observation variant concatenates, in order.
+OBS_PARTS: dict[str, tuple[str, ...]] = {
+    "rgb_ft": ("f", "moment"),
+    "rgb_contact": ("contact",),
+    "rgb": (),
+    "state_ft": ("object_pose", "x_o", "f", "moment"),
+    "state_contact": ("object_pose", "x_o", "contact"),
+    "state": ("object_pose", "x_o"),
+}
+ACTION_VARIANTS = ("force_informed", "observed")
+_FINGER_VECTORS = ("x_o", "f", "moment", "targets")
+
+
+def resample(episode: Episode, stride: int) -> dict[str, np.ndarray]:
+    """Keep frames 0, stride, 2 stride, ... of every array (30 Hz -> 10 Hz for stride 3)."""
+    return {key: np.asarray(value)[::stride] for key, value in episode.items()}
+
+
+def episode_length(episode: Episode, needed: Sequence[str]) -> int:
+    """Return T after checking that the `needed` arrays exist, agree on T and are well shaped."""
+    missing = [k for k in needed if k not in episode]
+    if missing:
+        raise ConfigError(
+            f"episode lacks {', '.join(missing)}; it has {', '.join(sorted(episode)) or 'nothing'}"
+        )
+    lengths = {k: np.shape(episode[k])[0] if np.ndim(episode[k]) else 0 for k in needed}
+    if len(set(lengths.values())) != 1:
+        raise ConfigError(f"episode arrays disagree on length T: {lengths}")
+    for key in needed:
+        _check_shape(key, np.asarray(episode[key]))
+    return lengths[needed[0]]
+
+
+def _check_shape(key: str, arr: np.ndarray) -> None:
+    expected = {"t": 1, "object_pose": 2, "contact": 2, "image": 4}.get(key, 3)
+    ok = arr.ndim == expected
+    if key in _FINGER_VECTORS:
+        ok = ok and arr.shape[-1] == 3
+    if key == "object_pose":
+        ok = ok and arr.shape[-1] == 7
+    if key == "image":
+        ok = ok and arr.shape[-1] == 3 and arr.dtype == np.uint8
+    if not ok:
+        want = {
+            "t": "(T,)",
+            "object_pose": "(T, 7)",
+            "contact": "(T, n)",
+            "image": "(T, H, W, 3) uint8",
+        }.get(key, "(T, n, 3)")
+        raise ConfigError(f"episode[{key!r}] must have shape {want}, got {arr.shape} {arr.dtype}")
+    if arr.dtype != np.uint8 and arr.dtype != np.bool_ and not np.all(np.isfinite(arr)):
+        raise ConfigError(f"episode[{key!r}] contains NaN or Inf")
+
+
+def needed_keys(obs: str, action: str) -> tuple[str, ...]:
+    """Arrays an episode must hold for this observation and action variant."""
+    keys = ["t", "x_o"]
+    keys += [k if k != "contact" else "f" for k in OBS_PARTS[obs]]
+    keys += ["targets"] if action == "force_informed" else []
+    keys += ["image"] if obs.startswith("rgb") else []
+    return tuple(dict.fromkeys(keys))
+
+
+def state_features(
+    episode: Episode, obs: str, fingers: Sequence[int], contact_threshold_n: float
+) -> np.ndarray:
+    """Low-dimensional observation per frame, shape `(T, Ds)` float32.
+
+    Concatenates, in `OBS_PARTS[obs]` order: object pose (7), then per used finger
+    `x_o` (3 each), `f` (3 each), `moment` (3 each) or binary contact (1 each).
+    `rgb` has `Ds = 0` (the image is the only observation).
+    """
+    t_len = len(episode["t"])
+    parts = [np.zeros((t_len, 0))]
+    for key in OBS_PARTS[obs]:
+        if key == "object_pose":
+            parts.append(np.asarray(episode[key]))
+        elif key == "contact":
+            force = np.asarray(episode["f"])[:, fingers]
+            parts.append(np.linalg.norm(force, axis=-1) > contact_threshold_n)
+        else:
+            parts.append(np.asarray(episode[key])[:, fingers].reshape(t_len, -1))
+    return np.concatenate(parts, axis=1).astype(np.float32)
+
+
+def action_features(episode: Episode, action: str, fingers: Sequence[int]) -> np.ndarray:
+    """Action per frame, shape `(T, 3 * n_used)` float32, flattened finger-major.
+
+    `force_informed`: the recorded targets `x_f` at the frame; `observed`: the next
+    frame's observed fingertip positions `x_o` (the last frame repeats itself).
+    """
+    if action == "force_informed":
+        values = np.asarray(episode["targets"])[:, fingers]
+    else:
+        x_o = np.asarray(episode["x_o"])[:, fingers]
+        values = np.concatenate([x_o[1:], x_o[-1:]], axis=0)
+    return values.reshape(len(values), -1).astype(np.float32)
