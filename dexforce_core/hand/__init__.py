@@ -1,6 +1,12 @@
 """The Allegro hand: model, scene building, runtime view, wrist camera."""
 
-from dexforce_core.hand.allegro import FINGERS, JOINT_NAMES, TORQUE_LIMIT_NM, load_allegro_spec
+from dexforce_core.hand.allegro import (
+    FINGERS,
+    JOINT_NAMES,
+    TORQUE_LIMIT_NM,
+    load_allegro_spec,
+    model_from_scene_xml,
+)
 from dexforce_core.hand.camera import WristCamera
 from dexforce_core.hand.hand import Fingers, Hand, check_fingers
 from dexforce_core.hand.scene import PALM_DOWN_QUAT, HandCfg, build_hand_spec
@@ -17,4 +23,5 @@ __all__ = [
     "build_hand_spec",
     "check_fingers",
     "load_allegro_spec",
+    "model_from_scene_xml",
 ]

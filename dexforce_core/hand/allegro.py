@@ -10,6 +10,7 @@ import os
 
 import mujoco
 
+
 from dexforce_core.errors import ModelUnavailableError
 
 FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "th")
@@ -29,6 +30,29 @@ SENSOR_OFFSET_M = {"ff": 0.0267, "mf": 0.0267, "rf": 0.0267, "th": 0.0423}
 TIP_OFFSET_M = {"ff": 0.029, "mf": 0.029, "rf": 0.029, "th": 0.043}
 
 _ROBOT, _ENTRY = "wonik_allegro", "right_hand"
+
+
+def model_from_scene_xml(scene_xml: str, timestep: float | None = None) -> mujoco.MjModel:
+    """Compile a scene MJCF stored in a recording (it names Menagerie's Allegro meshes,
+    which are resolved here, so no task code is needed to view or re-simulate it).
+
+    MJCF keeps 6 significant digits; pass the recording's `meta.timestep` to restore the
+    exact physics step (1/480 s has no short decimal form)."""
+    try:
+        import mujoco_menagerie
+
+        assets = mujoco_menagerie.get(_ROBOT).assets(_ENTRY)
+    except Exception as exc:
+        raise ModelUnavailableError(f"cannot load Menagerie's {_ROBOT} meshes: {exc}") from exc
+    try:
+        model = mujoco.MjModel.from_xml_string(scene_xml, assets)
+    except ValueError as exc:
+        from dexforce_core.errors import RecordingError
+
+        raise RecordingError(f"the recording's scene MJCF does not compile: {exc}") from exc
+    if timestep is not None:
+        model.opt.timestep = timestep
+    return model
 
 
 def load_allegro_spec() -> mujoco.MjSpec:

@@ -30,6 +30,16 @@ def test_collect_writes_labelled_kinesthetic_recordings(demo_file):
     assert reader.meta.extra["init"]["cube_xy"]
 
 
+def test_scene_xml_in_recording_compiles_alone(demo_file):
+    from dexforce_core.hand import model_from_scene_xml
+
+    reader = RecordingReader(demo_file[1])
+    model = model_from_scene_xml(reader.scene_xml, reader.meta.timestep)
+    env = TaskEnv("slide_cube")
+    assert (model.nbody, model.nq, model.nu) == (env.model.nbody, env.model.nq, env.model.nu)
+    assert model.opt.timestep == env.model.opt.timestep
+
+
 def test_replay_records_stage2_with_images(demo_file, tmp_path):
     out, path = demo_file
     result = replay(path, tmp_path, images=True)
