@@ -5,42 +5,48 @@ function named by import path (resolved inside the worker, so `train`/`evaluate`
 are registered now and run once `dexforce_core.learn` provides them; until then
 such a job fails with "... is not available in this installation").
 
-Keyword arguments each built-in kind passes (every function also gets `progress`):
-- collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir)`
-- replay   `dexforce_core.pipeline:replay(recording_path, out_dir, k_f, targets, images)`
-- sweep    `dexforce_core.pipeline:sweep(recording_path, workers)`
+Keyword arguments each built-in kind passes (every function also gets `progress`);
+`out_dir` is the data dir, under which recordings go to `<task>/<id>.mcap` (where the
+store lists them):
+- collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir, variant)`
+- replay   `dexforce_core.pipeline:replay(recording, out_dir, k_f, targets, images)`
+- sweep    `dexforce_core.pipeline:sweep(recording, workers)`
 - train    `dexforce_core.learn:train(recordings, out_dir, observation, action, epochs,
            seed, resume)`: recordings = list of Stage-2 paths, out_dir = policies/<run>
 - evaluate `dexforce_core.learn:evaluate(checkpoint, out_dir, n, variant, seed)`:
-           checkpoint = policies/<run>; rollouts go to `out_dir/<task>/`, out_dir = data dir
-Recording outputs land in `<data_dir>/<task>/`, where the store lists them.
+           checkpoint = the run folder policies/<run>, out_dir = the data dir
 """
 
 from __future__ import annotations
 
+import logging
 import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from dexforce_core.control import K_F_DEFAULT, K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
 from server.paths import NAME_PATTERN, existing_recording, policy_dir
 
+log = logging.getLogger(__name__)
+
 Name = Annotated[str, Field(pattern=NAME_PATTERN, description="1-64 letters, digits, _ or -")]
 Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
 
 
-def known_tasks() -> tuple[str, ...]:
-    """Names of the registered tasks; empty while the task suite cannot be imported."""
+def known_tasks() -> dict[str, tuple[str, ...]]:
+    """Registered task name -> its variants; empty while the task suite cannot be imported."""
     try:
         from dexforce_core.tasks import list_tasks
-    except ImportError:
-        return ()
-    return tuple(t.name for t in list_tasks())
+
+        return {t.name: tuple(t.variants) for t in list_tasks()}
+    except ImportError:  # a broken or absent task suite: no tasks, said loudly in the log
+        log.exception("the task registry cannot be loaded")
+        return {}
 
 
 def _known_task(name: str) -> str:
@@ -84,6 +90,15 @@ class CollectParams(_Params):
     task: TaskName
     n: int = Field(1, ge=1, le=1000)
     seed: Seed = 0
+    variant: Name = "default"
+
+    @model_validator(mode="after")
+    def _known_variant(self) -> CollectParams:
+        variants = known_tasks().get(self.task, ())
+        if self.variant not in variants:
+            allowed = ", ".join(variants)
+            raise ValueError(f"unknown variant {self.variant!r} of {self.task}; allowed: {allowed}")
+        return self
 
 
 class ReplayParams(_Params):
@@ -181,13 +196,13 @@ def _recording(data_dir: Path, ref: RecordingRef) -> Path:
 
 
 def _collect(p: CollectParams, ctx: JobContext) -> dict[str, Any]:
-    return {"task": p.task, "n": p.n, "seed": p.seed, "out_dir": ctx.data_dir / p.task}
+    return {"task": p.task, "n": p.n, "seed": p.seed, "out_dir": ctx.data_dir, "variant": p.variant}
 
 
 def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
     return {
-        "recording_path": _recording(ctx.data_dir, p.recording),
-        "out_dir": ctx.data_dir / p.recording.task,
+        "recording": _recording(ctx.data_dir, p.recording),
+        "out_dir": ctx.data_dir,
         "k_f": p.k_f,
         "targets": p.targets,
         "images": p.images,
@@ -195,7 +210,7 @@ def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
 
 
 def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
-    return {"recording_path": _recording(ctx.data_dir, p.recording), "workers": p.workers}
+    return {"recording": _recording(ctx.data_dir, p.recording), "workers": p.workers}
 
 
 def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:

@@ -152,9 +152,9 @@ class LiveSession:
         return self._call(self._do_play, False)
 
     def step(self, n: int = 1) -> LiveSnapshot:
-        """Advance `n` control steps now (1-10000), as fast as possible; pauses first."""
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 10_000:
-            raise ConfigError(f"n must be an integer in [1, 10000], got {n!r}")
+        """Advance `n` control steps now (1-1000), as fast as possible; pauses first."""
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
+            raise ConfigError(f"n must be an integer in [1, 1000], got {n!r}")
         return self._call(self._do_step, n)
 
     def set_operator_points(self, points: dict[str, Any]) -> LiveSnapshot:

@@ -211,7 +211,7 @@ class LiveResetIn(_In):
 
 
 class LiveStepIn(_In):
-    n: int = Field(1, ge=1, le=10_000)
+    n: int = Field(1, ge=1, le=1000)
 
 
 Point = tuple[

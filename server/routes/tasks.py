@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import logging
+
 from fastapi import APIRouter
 
 from server.schemas import TaskOut
 
+log = logging.getLogger(__name__)
 router = APIRouter(tags=["tasks"])
 
 
@@ -13,7 +16,10 @@ router = APIRouter(tags=["tasks"])
 def tasks() -> list[TaskOut]:
     try:
         from dexforce_core.tasks import list_tasks
-    except ImportError:  # the task suite is not installed: no tasks, not an error
+
+        infos = list_tasks()
+    except ImportError:  # a broken or absent task suite: no tasks, said loudly in the log
+        log.exception("the task registry cannot be loaded")
         return []
     return [
         TaskOut(
@@ -24,5 +30,5 @@ def tasks() -> list[TaskOut]:
             partial=getattr(t, "partial", ""),
             variants=list(t.variants),
         )
-        for t in list_tasks()
+        for t in infos
     ]

@@ -65,18 +65,30 @@ def recording(data_dir: Path) -> Path:
 
 @pytest.fixture
 def client_factory(data_dir: Path) -> Iterator:
-    """Make TestClients of `create_app(Settings(...))`; the lifespan runs inside."""
+    """Make started TestClients of `create_app(Settings(...))` (the lifespan runs inside).
+
+    `test_kinds=True` adds the job kinds of `server_test_jobs`; `live_adapter` is a
+    factory for the live session's adapter.
+    """
+    from server_test_jobs import TEST_KINDS
+
     from server.app import create_app
+    from server.job_kinds import default_kinds
+    from server.services import build_services
     from server.settings import Settings
 
     clients: list[TestClient] = []
 
-    def make(app_kwargs: dict | None = None, **settings_kwargs) -> TestClient:
+    def make(test_kinds: bool = False, live_adapter=None, **settings_kwargs) -> TestClient:
         settings_kwargs.setdefault("data_dir", data_dir)
         settings_kwargs.setdefault("max_workers", 2)
         settings_kwargs.setdefault("token", None)
-        app = create_app(Settings(**settings_kwargs), **(app_kwargs or {}))
-        client = TestClient(app, base_url="http://127.0.0.1")
+        settings = Settings(**settings_kwargs)
+        kinds = default_kinds()
+        for kind in TEST_KINDS if test_kinds else ():
+            kinds.register(kind)
+        services = build_services(settings, kinds=kinds, live_adapter=live_adapter)
+        client = TestClient(create_app(settings, services=services), base_url="http://127.0.0.1")
         client.__enter__()
         clients.append(client)
         return client

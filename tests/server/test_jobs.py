@@ -7,10 +7,10 @@ import time
 from pathlib import Path
 
 import pytest
-from server_test_jobs import TEST_KINDS
+from server_test_jobs import TEST_KINDS, NoParams
 
 from dexforce_core.errors import ConfigError
-from server.job_kinds import JobContext, default_kinds
+from server.job_kinds import JobContext, JobKind, default_kinds
 from server.jobdb import JobDB, JobRecord
 from server.jobs import JobRunner, JobStateError
 
@@ -109,11 +109,16 @@ def test_results_link_outputs_relative_to_the_data_dir(runner: JobRunner) -> Non
     assert job.result["outside"] == "/etc/hostname"  # not a data-dir output: left alone
 
 
-def test_unavailable_function_fails_with_a_message(runner: JobRunner, data_dir: Path) -> None:
-    (data_dir / "policies" / "run1").mkdir(parents=True)
-    job = runner.wait(runner.submit("evaluate", {"run": "run1"}).id, timeout=60)
+def test_unavailable_function_fails_with_a_message(runner: JobRunner) -> None:
+    """How train/evaluate behave until dexforce_core.learn provides them."""
+    runner.kinds.register(
+        JobKind("later", NoParams, "dexforce_core.not_yet:train", lambda p, c: {})
+    )
+    job = runner.wait(runner.submit("later", {}).id, timeout=60)
     assert job.state == "failed"
-    assert "dexforce_core.learn:evaluate" in job.message
+    assert "dexforce_core.not_yet:train is not available" in job.message
+    assert runner.kinds.get("train").fn_path == "dexforce_core.learn:train"
+    assert runner.kinds.get("evaluate").fn_path == "dexforce_core.learn:evaluate"
 
 
 def test_invalid_parameters_raise_config_error(runner: JobRunner) -> None:
