@@ -52,9 +52,12 @@ def serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from server.app import create_app
+    from server.live_task import TaskLiveAdapter
+    from server.services import build_services
 
     settings = settings_from_args(args)
-    app = create_app(settings)
+    services = build_services(settings, live_adapter=TaskLiveAdapter)
+    app = create_app(settings, services=services)
     log.info(
         "DexForce Studio API on http://%s:%d/docs (data: %s)",
         settings.host,

@@ -25,7 +25,7 @@ from pydantic import BaseModel, ValidationError
 from dexforce_core.errors import ConfigError, DexForceError, NotFoundError
 from server.executor import Executor, LocalExecutor, WorkerEvent
 from server.job_kinds import JobContext, JobKinds, default_kinds
-from server.jobdb import JobDB, JobRecord
+from server.jobdb import DB_NAME, JobDB, JobRecord
 from server.paths import RECORDING_SUFFIX, relative
 from server.worker import jsonable
 
@@ -66,7 +66,7 @@ class JobRunner:
 
     def start(self) -> None:
         """Open the database, mark orphaned jobs interrupted, start the executor."""
-        self._db = JobDB(self.ctx.data_dir / "studio.sqlite")
+        self._db = JobDB(self.ctx.data_dir / DB_NAME)
         n = self._db.interrupt_active(time.time(), "interrupted: the server stopped while it ran")
         if n:
             log.warning("marked %d job(s) interrupted after a restart", n)
@@ -133,6 +133,11 @@ class JobRunner:
         rows = self._db.list(state=state, kind=kind, limit=limit)
         with self._lock:
             return [self._active.get(r.id, r) for r in rows]
+
+    def active_count(self) -> int:
+        """Jobs queued or running now."""
+        with self._lock:
+            return len(self._active)
 
     def cancel(self, job_id: str) -> JobRecord:
         """Cancel a queued or running job; JobStateError if it already ended."""

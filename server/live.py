@@ -23,6 +23,9 @@ suite can provide it (`dexforce_core.tasks` + the operator model):
   operator points, object poses).
 - `meta()`: the `RecordingMeta` of a kinesthetic recording of the current scene
   (task, seed, stage "kinesthetic", fingers, rates, gains); `scene_xml()`: the MJCF.
+- optional `request_script()`: make the task's scripted operator drive the operator
+  points from the next step (`LiveSession.run_script`); `set_operator_points` ends it.
+`server.live_task.TaskLiveAdapter` implements it for the task suite.
 Until an adapter factory is given to the session, every command raises
 `LiveUnavailableError` (REST: 409).
 """
@@ -160,6 +163,10 @@ class LiveSession:
     def set_operator_points(self, points: dict[str, Any]) -> LiveSnapshot:
         """Operator hand points by finger name, each (3,) m world; every active finger."""
         return self._call(self._do_operator, points)
+
+    def run_script(self) -> LiveSnapshot:
+        """Let the task's scripted operator drive the fingers, and play."""
+        return self._call(self._do_run_script)
 
     def start_recording(self) -> LiveSnapshot:
         return self._call(self._do_start_recording)
@@ -313,6 +320,14 @@ class LiveSession:
         )
         adapter.set_operator_points(stacked)
         return self._publish()
+
+    def _do_run_script(self) -> LiveSnapshot:
+        adapter = self._require_adapter()
+        request = getattr(adapter, "request_script", None)
+        if request is None:
+            raise ConfigError("this live simulation has no scripted operator")
+        request()
+        return self._do_play(True)
 
     def _do_start_recording(self) -> LiveSnapshot:
         adapter = self._require_adapter()

@@ -78,8 +78,3 @@ class Settings:
     def allowed_hosts(self) -> frozenset[str]:
         """Host header names (without port) the server answers to, lower-case."""
         return frozenset((*LOOPBACK_HOSTS, self.host.lower().strip("[]"), *self.extra_hosts))
-
-    @property
-    def db_path(self) -> Path:
-        """The SQLite file holding job state."""
-        return self.data_dir / "studio.sqlite"

@@ -67,6 +67,12 @@ def live_operator(body: OperatorIn, live: LiveDep) -> LiveStateOut:
     return _state(live.set_operator_points({k: list(v) for k, v in body.points.items()}))
 
 
+@router.post("/script", response_model=LiveStateOut)
+def live_script(live: LiveDep) -> LiveStateOut:
+    """Run the task's scripted operator from the current state (and play)."""
+    return _state(live.run_script())
+
+
 @router.post("/recording/start", response_model=LiveStateOut)
 def live_record_start(live: LiveDep) -> LiveStateOut:
     return _state(live.start_recording())

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
+import numpy as np
 from fastapi import APIRouter, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse, JSONResponse, Response
@@ -33,6 +34,9 @@ router = APIRouter(prefix="/recordings", tags=["recordings"])
 NameQuery = Annotated[str | None, Query(pattern=NAME_PATTERN)]
 Time = Annotated[float | None, Query(ge=0, le=1e6, allow_inf_nan=False, description="s")]
 MaxPoints = Annotated[int, Query(ge=1, le=MAX_POINTS)]
+Decimals = Annotated[
+    int, Query(ge=0, le=15, description="round numbers to this many decimals (6: um, uN)")
+]
 UPLOAD_DOC = {
     "requestBody": {
         "required": True,
@@ -114,9 +118,10 @@ def frames(
     t0: Time = None,
     t1: Time = None,
     max_points: MaxPoints = 1000,
+    decimals: Decimals = 6,
 ) -> JSONResponse:
     """Per-frame arrays in [t0, t1] s, evenly decimated to at most `max_points`."""
-    return _arrays_response(store.frames(task, rec_id, t0, t1, max_points))
+    return _arrays_response(store.frames(task, rec_id, t0, t1, max_points), decimals)
 
 
 @router.get("/{task}/{rec_id}/targets", response_model=TargetsOut)
@@ -130,13 +135,19 @@ def targets(
     t0: Time = None,
     t1: Time = None,
     max_points: MaxPoints = 1000,
+    decimals: Decimals = 6,
 ) -> JSONResponse:
     """Force-informed targets x_f = x_o + k_f f for any k_f in [0, 0.05] m/N."""
-    return _arrays_response(store.targets(task, rec_id, k_f, t0, t1, max_points))
+    return _arrays_response(store.targets(task, rec_id, k_f, t0, t1, max_points), decimals)
 
 
-def _arrays_response(data: dict) -> JSONResponse:
-    # Built directly (response_model is for the docs): validating ~10^4 floats per
-    # request through pydantic would dominate the latency of the UI's scrubbing.
-    body = {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in data.items()}
+def _arrays_response(data: dict, decimals: int) -> JSONResponse:
+    # Built directly (response_model is for the docs): validating ~10^4 floats through
+    # pydantic would dominate the latency. Rounding halves the size and the encoding
+    # time (JSON spends its time writing 17-digit floats); the file keeps exact values.
+    body = {}
+    for key, value in data.items():
+        if isinstance(value, np.ndarray):
+            value = (value.round(decimals) if value.dtype.kind == "f" else value).tolist()
+        body[key] = value
     return JSONResponse(body)

@@ -129,3 +129,23 @@ def test_live_routes_without_adapter_are_409(client) -> None:
     assert client.get("/api/live").json()["available"] is False
     r = client.post("/api/live/reset", json={"task": "box", "seed": 0})
     assert r.status_code == 409 and "live session unavailable" in r.json()["detail"]
+
+
+def test_the_task_adapter_drives_a_real_task(data_dir: Path) -> None:
+    """The binding `dexforce serve` installs: the task suite behind the same session."""
+    from server.live_task import TaskLiveAdapter
+
+    session = LiveSession(TaskLiveAdapter, data_dir)
+    session.start()
+    try:
+        snap = session.reset("slide_cube", 0)
+        assert snap.fingers == ("ff",) and snap.frame is not None
+        session.start_recording()
+        session.step(4)
+        path = session.stop_recording()
+        with RecordingReader(path, validate=True) as rec:
+            assert rec.meta.task == "slide_cube" and len(rec.times) >= 2
+        assert session.run_script().playing is True
+        session.pause()
+    finally:
+        session.stop()

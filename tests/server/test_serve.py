@@ -35,6 +35,19 @@ def _raw_get(port: int, target: str, host: str = "127.0.0.1") -> bytes:
     return b"".join(chunks)
 
 
+def _wait_healthy(proc: subprocess.Popen, base: str) -> None:
+    deadline = time.monotonic() + 60
+    while True:
+        assert proc.poll() is None, proc.stderr.read()
+        try:
+            if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
+                return
+        except httpx.TransportError:
+            pass
+        assert time.monotonic() < deadline
+        time.sleep(0.2)
+
+
 def test_serve_refuses_an_open_bind_without_token(capsys, monkeypatch) -> None:
     monkeypatch.delenv("DEXFORCE_TOKEN", raising=False)
     assert main(["serve", "--host", "0.0.0.0"], extra=[register]) == 2
@@ -62,16 +75,7 @@ def test_real_server_process(data_dir: Path) -> None:
     )
     base = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 60
-        while True:
-            assert proc.poll() is None, proc.stderr.read()
-            try:
-                if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert time.monotonic() < deadline
-            time.sleep(0.2)
+        _wait_healthy(proc, base)
         assert httpx.get(f"{base}/docs").status_code == 200
         assert [r["id"] for r in httpx.get(f"{base}/api/recordings").json()] == ["demo-1"]
         for target in (
