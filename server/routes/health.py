@@ -13,7 +13,8 @@ router = APIRouter(tags=["health"])
 
 @router.get("/health", response_model=Health)
 def health(services: ServicesDep) -> Health:
-    active = len(services.jobs.list(state="running")) + len(services.jobs.list(state="queued"))
     return Health(
-        version=software_version(), jobs_active=active, live_available=services.live.available
+        version=software_version(),
+        jobs_active=services.jobs.active_count(),
+        live_available=services.live.available,
     )
