@@ -32,7 +32,7 @@ def crash(how: str, progress) -> dict:
 
 def write_recording(out_dir: Path, progress) -> dict:
     """Write a real recording (what collect/replay do) and return its path."""
-    from conftest import make_recording
+    from server_testlib import make_recording
 
     path = make_recording(Path(out_dir) / "made-by-job.mcap", n=10)
     return {"recording": path, "outside": "/etc/hostname"}

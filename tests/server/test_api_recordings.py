@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from conftest import make_recording
+from server_testlib import make_recording
 
 from dexforce_core.recording import OUTCOMES, RecordingReader
 from server.schemas import Label

@@ -12,10 +12,10 @@ from collections import Counter
 
 import schemathesis
 from box_adapter import BoxAdapter
-from conftest import make_recording
 from hypothesis import HealthCheck, given, settings
 from hypothesis.errors import Unsatisfiable
 from schemathesis.generation.modes import GenerationMode
+from server_testlib import make_recording
 
 from server.app import create_app
 from server.services import build_services

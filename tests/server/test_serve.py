@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import httpx
-from conftest import TOKEN, make_recording
+from server_testlib import TOKEN, make_recording
 
 from dexforce_core.cli import main
 from server.cli import register

@@ -1,0 +1,64 @@
+"""`TaskLiveAdapter`: the live session's binding of a task and the kinesthetic operator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dexforce_core.errors import ConfigError, NotFoundError
+from dexforce_core.recording import RecordingReader
+from server.live import LiveSession
+from server.live_task import TaskLiveAdapter
+
+
+@pytest.fixture(scope="module")
+def adapter() -> TaskLiveAdapter:
+    return TaskLiveAdapter()
+
+
+def test_commands_before_a_reset_say_what_to_do():
+    fresh = TaskLiveAdapter()
+    assert fresh.fingers == ()
+    with pytest.raises(ConfigError, match="reset"):
+        fresh.step()
+    with pytest.raises(NotFoundError, match="slide_cube"):
+        fresh.reset("no_such_task", 0)
+
+
+def test_goals_pull_the_fingertip(adapter):
+    adapter.reset("slide_cube", 0)
+    tip0 = adapter.frame().x_o[0].copy()
+    adapter.set_operator_points(tip0[None] + [0.0, 0.0, 0.02])
+    for _ in range(30):  # 0.5 s
+        adapter.step()
+    assert adapter.frame().x_o[0, 2] > tip0[2] + 0.015
+    assert adapter.data.time == pytest.approx(30 * adapter.control_dt)
+
+
+def test_scripted_operator_succeeds_like_the_offline_demo(adapter):
+    adapter.reset("slide_cube", 0)
+    adapter.request_script()
+    assert adapter.script_running
+    steps = int(round(5.5 / adapter.control_dt))
+    for _ in range(steps):
+        adapter.step()
+    assert not adapter.script_running  # ended on its own
+    assert adapter._env.outcome().label == "success"
+
+
+def test_a_live_recording_is_a_replayable_kinesthetic_demo(adapter, tmp_path):
+    session = LiveSession(lambda: adapter, tmp_path, rate_hz=30.0)
+    session.start()
+    try:
+        session.reset("slide_cube", 1)
+        session.start_recording()
+        session.step(60)  # 1 s of sim, as fast as possible
+        path = session.stop_recording()
+    finally:
+        session.stop()
+    with RecordingReader(path) as rec:
+        assert rec.meta.stage == "kinesthetic" and rec.meta.seed == 1
+        assert rec.meta.extra["init"] == adapter._env.init
+        t = rec.times
+        np.testing.assert_allclose(np.diff(t), 1 / 30, atol=1e-6)
+        assert {"operator", "objects/cube/pos", "links/ff_tip/pos"} <= set(rec.arrays())
