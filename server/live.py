@@ -64,11 +64,17 @@ class LiveUnavailableError(DexForceError):
 class LiveAdapter(Protocol):
     """The task-simulation binding; see the module docstring."""
 
-    model: mujoco.MjModel
-    data: mujoco.MjData
-    fingers: tuple[str, ...]
-    joint_names: tuple[str, ...]
-    control_dt: float
+    # Read-only members: plain attributes and properties both satisfy them.
+    @property
+    def model(self) -> mujoco.MjModel: ...
+    @property
+    def data(self) -> mujoco.MjData: ...
+    @property
+    def fingers(self) -> tuple[str, ...]: ...
+    @property
+    def joint_names(self) -> tuple[str, ...]: ...
+    @property
+    def control_dt(self) -> float: ...
 
     def reset(self, task: str, seed: int) -> None: ...
     def set_operator_points(self, points: np.ndarray) -> None: ...
@@ -201,20 +207,23 @@ class LiveSession:
 
     def _run(self) -> None:
         try:
-            while True:
-                try:
-                    item = self._commands.get(timeout=self._wait_s())
-                except queue.Empty:
-                    item = ()
-                if item is None:
-                    break
-                if item:
-                    self._execute(*item)
-                elif self._playing and time.perf_counter() >= self._next_tick:
+            while self._serve_command():
+                if self._playing and time.perf_counter() >= self._next_tick:
                     self._tick()
         finally:
             if self._writer is not None:
                 self._finish_recording(None)
+
+    def _serve_command(self) -> bool:
+        """Run the next command if one comes before the next tick is due; False on stop."""
+        try:
+            item = self._commands.get(timeout=self._wait_s())
+        except queue.Empty:
+            return True
+        if item is None:
+            return False
+        self._execute(*item)
+        return True
 
     def _wait_s(self) -> float:
         if not self._playing:

@@ -20,8 +20,12 @@ Label = Literal["success", "partial", "failure"]
 Seconds = Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)]
 
 
-def _time(t: float | None) -> datetime | None:
-    return None if t is None else datetime.fromtimestamp(t, UTC)
+def _time(t: float) -> datetime:
+    return datetime.fromtimestamp(t, UTC)
+
+
+def _maybe_time(t: float | None) -> datetime | None:
+    return None if t is None else _time(t)
 
 
 class _In(BaseModel):
@@ -180,8 +184,8 @@ class JobOut(BaseModel):
             params=job.params,
             result=job.result,
             created=_time(job.created),
-            started=_time(job.started),
-            finished=_time(job.finished),
+            started=_maybe_time(job.started),
+            finished=_maybe_time(job.finished),
         )
 
 

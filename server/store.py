@@ -10,6 +10,7 @@ place; on any failure the temp file is deleted.
 
 from __future__ import annotations
 
+import builtins  # `list` is also a method here
 import logging
 import os
 import shutil
@@ -126,7 +127,7 @@ class RecordingStore:
         """The file of an existing recording (for download); NotFoundError otherwise."""
         return existing_recording(self.data_dir, task, rec_id)
 
-    def paths(self, task: str, stage: str) -> list[Path]:
+    def paths(self, task: str, stage: str) -> builtins.list[Path]:
         """Paths of the recordings of `task` in `stage` (what training reads)."""
         return [
             self.data_dir / i.task / f"{i.id}{RECORDING_SUFFIX}"
@@ -228,7 +229,7 @@ class RecordingStore:
 
     # -- internals ---------------------------------------------------------------------
 
-    def _files(self, task: str | None) -> list[Path]:
+    def _files(self, task: str | None) -> builtins.list[Path]:
         if task is not None:
             folders = [self.data_dir / check_name("task", task)]
         else:

@@ -9,6 +9,7 @@ the data dir.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import BinaryIO
 
 from python_multipart.exceptions import MultipartParseError
@@ -17,6 +18,16 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 from dexforce_core.errors import ConfigError
 
 FILE_FIELD = b"file"
+
+
+@dataclass
+class _Part:
+    """Headers of the multipart part being parsed."""
+
+    header_name: bytes = b""
+    header_value: bytes = b""
+    headers: dict[bytes, bytes] = field(default_factory=dict)
+    active: bool = False
 
 
 class BodyDecoder:
@@ -59,35 +70,35 @@ class BodyDecoder:
         self.bytes_written += len(data)
 
     def _multipart(self, boundary: bytes) -> MultipartParser:
-        state = {"field": b"", "value": b"", "headers": {}, "active": False}
+        part = _Part()
 
         def on_part_begin() -> None:
-            state["headers"] = {}
+            part.headers = {}
 
         def on_header_field(data: bytes, start: int, end: int) -> None:
-            state["field"] += data[start:end]
+            part.header_name += data[start:end]
 
         def on_header_value(data: bytes, start: int, end: int) -> None:
-            state["value"] += data[start:end]
+            part.header_value += data[start:end]
 
         def on_header_end() -> None:
-            state["headers"][state["field"].lower()] = state["value"]
-            state["field"], state["value"] = b"", b""
+            part.headers[part.header_name.lower()] = part.header_value
+            part.header_name, part.header_value = b"", b""
 
         def on_headers_finished() -> None:
-            _, opts = parse_options_header(state["headers"].get(b"content-disposition", b""))
-            state["active"] = not self._found and opts.get(b"name") == FILE_FIELD
-            if state["active"]:
+            _, opts = parse_options_header(part.headers.get(b"content-disposition", b""))
+            part.active = not self._found and opts.get(b"name") == FILE_FIELD
+            if part.active:
                 self._found = True
                 name = opts.get(b"filename")
                 self.filename = name.decode("utf-8", "replace") if name else None
 
         def on_part_data(data: bytes, start: int, end: int) -> None:
-            if state["active"]:
+            if part.active:
                 self._write(data[start:end])
 
         def on_part_end() -> None:
-            state["active"] = False
+            part.active = False
 
         callbacks = {
             "on_part_begin": on_part_begin,

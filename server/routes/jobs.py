@@ -29,7 +29,7 @@ def request_model(kinds: JobKinds) -> object:
         create_model(
             f"{k.name.title().replace('_', '')}JobIn",
             __config__=ConfigDict(extra="forbid"),
-            kind=(Literal[k.name], ...),
+            kind=(Literal[k.name], ...),  # type: ignore[arg-type]
             params=(k.params, Field(default_factory=k.params))
             if _all_defaults(k.params)
             else (k.params, ...),
@@ -52,7 +52,8 @@ def jobs_router(kinds: JobKinds) -> APIRouter:
     @router.post("", response_model=JobOut, status_code=202)
     def submit_job(body: Annotated[JobIn, Body()], jobs: JobsDep) -> JobOut:  # type: ignore[valid-type]
         """Validate and queue a job; returns at once with its id (poll or follow /events)."""
-        return JobOut.from_record(jobs.submit(body.kind, body.params))
+        # JobIn is built at run time, so mypy cannot see its fields.
+        return JobOut.from_record(jobs.submit(body.kind, body.params))  # type: ignore[attr-defined]
 
     @router.get("", response_model=list[JobOut])
     def list_jobs(
