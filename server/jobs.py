@@ -17,7 +17,6 @@ import threading
 import time
 import uuid
 from collections import deque
-from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
@@ -59,10 +58,6 @@ class JobRunner:
         self._queue: deque[str] = deque()
         self._kwargs: dict[str, dict[str, Any]] = {}
         self._persisted: dict[str, float] = {}
-
-    @property
-    def data_dir(self) -> Path:
-        return self.ctx.data_dir
 
     def start(self) -> None:
         """Open the database, mark orphaned jobs interrupted, start the executor."""

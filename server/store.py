@@ -147,7 +147,9 @@ class RecordingStore:
         with self._lock:
             self._readers[key] = rec
             while len(self._readers) > self._max_readers:
-                self._readers.popitem(last=False)[1].close()
+                # Dropped, not closed: another request may still be reading it; the
+                # file closes when the last reference goes.
+                self._readers.popitem(last=False)
         return rec
 
     def frames(
@@ -278,7 +280,7 @@ class RecordingStore:
         with self._lock:
             self._infos.pop(path, None)
             for key in [k for k in self._readers if k[0] == path]:
-                self._readers.pop(key).close()
+                self._readers.pop(key)  # not closed, as in `reader`
 
 
 class Upload:
@@ -302,12 +304,15 @@ class Upload:
             check_name("recording id", rec_id)
         dest = self._destination(task, rec_id, filename)
         dest.parent.mkdir(parents=True, exist_ok=True)
+        taken = ConflictError(f"recording {task}/{dest.stem} exists; delete it or pick another id")
         try:
             os.link(self.tmp, dest)  # atomic, and never replaces an existing file
         except FileExistsError:
-            raise ConflictError(
-                f"recording {task}/{dest.stem} exists; delete it first or pick another id"
-            ) from None
+            raise taken from None
+        except OSError:  # a file system without hard links: check, then rename
+            if dest.exists():
+                raise taken from None
+            os.replace(self.tmp, dest)
         log.info("imported upload as %s/%s", task, dest.stem)
         return self.store.info(task, dest.stem)
 
