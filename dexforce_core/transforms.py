@@ -34,7 +34,9 @@ def quat_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     return out
 
 
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
+def look_at(
+    eye: np.ndarray, target: np.ndarray, up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+) -> np.ndarray:
     """Rotation (3x3, columns = frame axes in world) of a MuJoCo camera at `eye` looking at
     `target`: the camera looks along its -z axis with +y up in the image."""
     z = np.asarray(eye, float) - np.asarray(target, float)

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from dexforce_core.errors import ConfigError
 from dexforce_core.hand.allegro import FINGERS
 from dexforce_core.hand.hand import Hand
 from dexforce_core.validate import finite_array, finite_float
@@ -107,7 +108,11 @@ class ImpedanceController:
         """Eq. 1 in numpy for the active fingers: J^T F + g, unclipped, (n, 4) N m.
         Needs current kinematics (after `mj_forward` or `mj_step1`)."""
         fs = self.fs
-        J = self.hand.tip_jacobians(data, fs)[:, :, :]
+        if fs is None:
+            raise ConfigError(
+                "reference_torques needs impedance-controlled fingers; this controller has none"
+            )
+        J = self.hand.tip_jacobians(data, fs)
         F = self.cfg.k_p * (x_d - data.site_xpos[fs.tip_site]) - self.cfg.k_v * (J @ data.qvel)
         tau = np.einsum("nij,ni->nj", J, F)
         g = data.qfrc_gravcomp if hasattr(data, "qfrc_gravcomp") else data.qfrc_bias

@@ -30,7 +30,9 @@ def recording_path(data_dir: Path | str, task: str, rec_id: str) -> Path:
 
 
 def episode_frames(ep: Episode) -> list[Frame]:
-    names, link_pos, link_quat = ep.links if ep.links else ((), None, None)
+    names, link_pos, link_quat = (
+        ep.links if ep.links else ((), np.zeros((ep.n_frames, 0, 3)), np.zeros((ep.n_frames, 0, 4)))
+    )
     frames = []
     for i in range(ep.n_frames):
         s = ep.sensed
