@@ -11,9 +11,10 @@ store lists them):
 - collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir, variant)`
 - replay   `dexforce_core.pipeline:replay(recording, out_dir, k_f, targets, images)`
 - sweep    `dexforce_core.pipeline:sweep(recording, workers)`
-- train    `dexforce_core.learn:train(recordings, out_dir, observation, action, epochs,
-           seed, resume)`: recordings = list of Stage-2 paths, out_dir = policies/<run>
-- evaluate `dexforce_core.learn:evaluate(checkpoint, out_dir, n, variant, seed)`:
+- train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
+           epochs, seed, resume, size, batch_size)`: recordings = Stage-2 paths,
+           out_dir = policies/<run>
+- evaluate `dexforce_core.learn.runs:evaluate(checkpoint, out_dir, n, variant, seed)`:
            checkpoint = the run folder policies/<run>, out_dir = the data dir
 """
 
@@ -130,6 +131,11 @@ class TrainParams(_Params):
     seed: Seed = 0
     run: Name | None = Field(None, description="policy run name; new one when omitted")
     resume: bool = False
+    size: Literal["tiny", "small", "paper"] = Field(
+        "small",
+        description="U-Net widths: tiny (tests), small (64/128/256, CPU), paper (256/512/1024)",
+    )
+    batch_size: int = Field(64, ge=1, le=4096)
 
 
 class EvaluateParams(_Params):
@@ -138,7 +144,7 @@ class EvaluateParams(_Params):
     run: Name
     n: int = Field(30, ge=1, le=1000)
     variant: Name = "default"
-    seed: Seed = 0
+    seed: Seed = Field(10_000, description="first initial-configuration seed (demos use 0..N)")
 
 
 @dataclass(frozen=True)
@@ -227,7 +233,7 @@ def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
         raise ConfigError(str(exc)) from None
     if p.resume and not out.is_dir():
         raise ConfigError(f"cannot resume policy run {run!r}: it does not exist")
-    fields = ("observation", "action", "epochs", "seed", "resume")
+    fields = ("observation", "action", "epochs", "seed", "resume", "size", "batch_size")
     return {"recordings": paths, "out_dir": out, **{f: getattr(p, f) for f in fields}}
 
 
@@ -264,9 +270,19 @@ def default_kinds() -> JobKinds:
             JobKind(
                 "sweep", SweepParams, "dexforce_core.pipeline:sweep", _sweep, "k_f sensitivity"
             ),
-            JobKind("train", TrainParams, "dexforce_core.learn:train", _train, "train a policy"),
             JobKind(
-                "evaluate", EvaluateParams, "dexforce_core.learn:evaluate", _evaluate, "rollouts"
+                "train",
+                TrainParams,
+                "dexforce_core.learn.runs:train_policy",
+                _train,
+                "train a policy",
+            ),
+            JobKind(
+                "evaluate",
+                EvaluateParams,
+                "dexforce_core.learn.runs:evaluate",
+                _evaluate,
+                "rollouts",
             ),
         )
     )

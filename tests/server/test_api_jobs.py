@@ -51,6 +51,23 @@ def test_collect_then_replay_through_the_api(client) -> None:
     assert stored["stage"] == "replay" and stored["source_id"] == demo["id"]
     listed = client.get("/api/jobs", params={"kind": "replay"}).json()
     assert [j["id"] for j in listed] == [replay["id"]]
+    if result["outcome"] != "success":
+        return  # training uses successful Stage-2 demos only
+
+    train = {"task": "slide_cube", "epochs": 1, "size": "tiny", "batch_size": 8, "run": "tiny-run"}
+    job = _wait(
+        client, client.post("/api/jobs", json={"kind": "train", "params": train}).json()["id"], 300
+    )
+    assert job["state"] == "succeeded", job["message"]
+    assert job["result"]["episodes"] == 1 and job["progress"] == 1.0
+    ev = {"run": "tiny-run", "n": 1}
+    job = _wait(
+        client, client.post("/api/jobs", json={"kind": "evaluate", "params": ev}).json()["id"], 300
+    )
+    assert job["state"] == "succeeded", job["message"]
+    assert job["result"]["success"] + job["result"]["partial"] + job["result"]["failure"] == 1
+    (rollout,) = job["result"]["outputs"]["recordings"]
+    assert client.get(f"/api/recordings/slide_cube/{rollout['id']}").json()["stage"] == "rollout"
 
 
 def test_progress_events_then_done(client_factory) -> None:

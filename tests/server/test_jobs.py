@@ -110,15 +110,13 @@ def test_results_link_outputs_relative_to_the_data_dir(runner: JobRunner) -> Non
 
 
 def test_unavailable_function_fails_with_a_message(runner: JobRunner) -> None:
-    """How train/evaluate behave until dexforce_core.learn provides them."""
+    """A kind whose function is missing from the installation fails with a clear message."""
     runner.kinds.register(
         JobKind("later", NoParams, "dexforce_core.not_yet:train", lambda p, c: {})
     )
     job = runner.wait(runner.submit("later", {}).id, timeout=60)
     assert job.state == "failed"
     assert "dexforce_core.not_yet:train is not available" in job.message
-    assert runner.kinds.get("train").fn_path == "dexforce_core.learn:train"
-    assert runner.kinds.get("evaluate").fn_path == "dexforce_core.learn:evaluate"
 
 
 def test_invalid_parameters_raise_config_error(runner: JobRunner) -> None:

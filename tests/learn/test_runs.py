@@ -1,0 +1,64 @@
+"""End to end on real recordings: Stage-2 replays -> train (tiny) -> closed-loop rollouts."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dexforce_core.errors import ConfigError
+from dexforce_core.learn.data import episode_from_recording
+from dexforce_core.learn.runs import evaluate, train_policy
+from dexforce_core.pipeline import collect, replay
+from dexforce_core.recording import RecordingReader
+
+
+@pytest.fixture(scope="module")
+def replays(tmp_path_factory):
+    data = tmp_path_factory.mktemp("data")
+    demos = collect("slide_cube", 2, 0, data)["recordings"]
+    return data, [replay(p, data, images=True)["recording"] for p in demos]
+
+
+def test_episode_from_replay_has_features(replays):
+    _, paths = replays
+    ep = episode_from_recording(paths[0], images=True)
+    T = len(ep["t"])
+    assert ep["x_o"].shape == (T, 1, 3) and ep["targets"].shape == (T, 1, 3)
+    assert ep["object_pose"].shape == (T, 7) and ep["image"].shape == (T, 128, 128, 3)
+    assert episode_from_recording(paths[0], images=True) is not ep  # a copy of the cached dict
+
+
+@pytest.mark.parametrize("observation", ["state_ft", "rgb_ft"])
+def test_train_then_evaluate_records_labelled_rollouts(replays, tmp_path, observation):
+    data, paths = replays
+    progress = []
+    summary = train_policy(
+        paths,
+        tmp_path / "run",
+        observation=observation,
+        epochs=2,
+        size="tiny",
+        batch_size=16,
+        progress=lambda f, m: progress.append((f, m)),
+    )
+    assert summary["task"] == "slide_cube" and summary["epochs"] == 2
+    assert progress and progress[-1][0] == pytest.approx(1.0) and "loss=" in progress[-1][1]
+    result = evaluate(tmp_path / "run", data, n=1, seed=10_000)
+    assert result["success"] + result["partial"] + result["failure"] == 1
+    reader = RecordingReader(result["recordings"][0], validate=True)
+    assert reader.meta.stage == "rollout" and reader.meta.success in (
+        "success",
+        "partial",
+        "failure",
+    )
+    assert np.isfinite(reader.arrays()["targets"]).all()
+    saved = json.loads((tmp_path / "run" / "eval-default.json").read_text())
+    assert saved["n"] == 1 and saved["observation"] == observation
+
+
+def test_train_rejects_bad_arguments(replays, tmp_path):
+    _, paths = replays
+    with pytest.raises(ConfigError, match="model size"):
+        train_policy(paths, tmp_path / "r", size="huge")
+    with pytest.raises(ConfigError, match="obs variant"):
+        train_policy(paths, tmp_path / "r", observation="depth")
