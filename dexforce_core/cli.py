@@ -18,6 +18,7 @@ from dexforce_core.errors import DexForceError
 # Modules of the library that contribute subcommands, in help order.
 COMMAND_MODULES = (
     "dexforce_core.pipeline.cli",
+    "dexforce_core.learn.cli",
     "dexforce_core.bench.cli",
 )
 

@@ -40,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_sweep)
 
 
-class _Bar:
+class Bar:
     def __init__(self, desc: str):
         self.bar = tqdm(
             total=1000, desc=desc, bar_format="{l_bar}{bar}| {elapsed}<{remaining} {postfix}"
@@ -71,7 +71,7 @@ def _tasks(args: argparse.Namespace) -> int:
 
 
 def _run(desc: str, fn, *a, **kw) -> dict:
-    bar = _Bar(desc)
+    bar = Bar(desc)
     try:
         return fn(*a, progress=bar, **kw)
     finally:

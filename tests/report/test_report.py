@@ -50,3 +50,44 @@ def test_plots_are_pngs(tmp_path):
     for path in (p, k):
         img = Image.open(path)
         assert img.format == "PNG" and img.size[0] > 300
+
+
+def test_report_command_compares_runs(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    for name, counts in (("ft", (24, 3, 3)), ("rgb", (8, 4, 18))):
+        (tmp_path / name).mkdir()
+        s, p, f = counts
+        (tmp_path / name / "eval-default.json").write_text(
+            json.dumps({"success": s, "partial": p, "failure": f})
+        )
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dexforce_core.cli",
+            "report",
+            str(tmp_path / "ft"),
+            str(tmp_path / "rgb"),
+            "--baseline",
+            "rgb",
+            "--out",
+            str(tmp_path / "r.png"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["rates"]["ft"] == 0.8 and result["fisher"]["ft"]["significant"]
+    assert (tmp_path / "r.png").stat().st_size > 1000
+    missing = subprocess.run(
+        [sys.executable, "-m", "dexforce_core.cli", "report", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert missing.returncode == 2 and "dexforce evaluate" in missing.stderr

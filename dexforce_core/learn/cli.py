@@ -1,0 +1,124 @@
+"""`dexforce train | evaluate | report`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from dexforce_core.pipeline.cli import Bar
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="train a Diffusion Policy on a task's Stage-2 recordings")
+    p.add_argument("task")
+    p.add_argument("--data-dir", type=Path, default=Path("recordings"))
+    p.add_argument("--run", default=None, help="run name under <data-dir>/policies/")
+    p.add_argument(
+        "--observation",
+        default="state_ft",
+        choices=("rgb_ft", "rgb_contact", "rgb", "state_ft", "state_contact", "state"),
+    )
+    p.add_argument("--action", default="force_informed", choices=("force_informed", "observed"))
+    p.add_argument("--epochs", type=int, default=100)
+    p.add_argument("--size", default="small", choices=("tiny", "small", "paper"))
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--limit", type=int, default=None, help="use at most this many recordings")
+    p.add_argument(
+        "--resume", action="store_true", help="continue the run from its last checkpoint"
+    )
+    p.set_defaults(func=_train)
+
+    p = sub.add_parser(
+        "evaluate", help="closed-loop rollouts of a policy run; prints counts as JSON"
+    )
+    p.add_argument("checkpoint", type=Path, help="the run folder (policies/<run>)")
+    p.add_argument("--data-dir", type=Path, default=Path("recordings"))
+    p.add_argument("--n", type=int, default=30)
+    p.add_argument("--variant", default="default")
+    p.add_argument("--seed", type=int, default=10_000)
+    p.set_defaults(func=_evaluate)
+
+    p = sub.add_parser("report", help="compare evaluated policy runs: rates, Fisher's test, plot")
+    p.add_argument("runs", type=Path, nargs="+", help="run folders with eval-<variant>.json")
+    p.add_argument("--baseline", default=None, help="run name to test the others against")
+    p.add_argument("--variant", default="default")
+    p.add_argument("--out", type=Path, default=Path("report.png"))
+    p.set_defaults(func=_report)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from dexforce_core.learn.runs import train_policy
+    from dexforce_core.recording import RecordingReader
+
+    paths = sorted((args.data_dir / args.task).glob("rep-*.mcap"))
+    paths = [p for p in paths if RecordingReader(p).meta.success == "success"][: args.limit]
+    run = args.run or f"{args.task}-{args.observation}-{args.action}"
+    bar = Bar(f"train {run}")
+    try:
+        summary = train_policy(
+            paths,
+            args.data_dir / "policies" / run,
+            observation=args.observation,
+            action=args.action,
+            epochs=args.epochs,
+            seed=args.seed,
+            resume=args.resume,
+            size=args.size,
+            batch_size=args.batch_size,
+            progress=bar,
+        )
+    finally:
+        bar.close()
+    summary.pop("recordings", None)
+    print(json.dumps(summary))
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from dexforce_core.learn.runs import evaluate
+
+    bar = Bar(f"evaluate {args.checkpoint.name}")
+    try:
+        result = evaluate(
+            args.checkpoint,
+            args.data_dir,
+            n=args.n,
+            variant=args.variant,
+            seed=args.seed,
+            progress=bar,
+        )
+    finally:
+        bar.close()
+    print(json.dumps({k: v for k, v in result.items() if k != "recordings"}))
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from dexforce_core.errors import NotFoundError
+    from dexforce_core.report import Counts, compare_to_baseline, outcome_bars
+
+    results = {}
+    for run in args.runs:
+        path = run / f"eval-{args.variant}.json"
+        if not path.is_file():
+            raise NotFoundError(f"{path} does not exist: run `dexforce evaluate {run}` first")
+        results[run.name] = Counts.from_dict(json.loads(path.read_text()))
+    tests = compare_to_baseline(results, args.baseline) if args.baseline else {}
+    outcome_bars(
+        results,
+        args.out,
+        title=f"variant: {args.variant}",
+        stars={k: v["significant"] for k, v in tests.items()},
+    )
+    print(
+        json.dumps(
+            {
+                "rates": {k: c.rate for k, c in results.items()},
+                "fisher": tests,
+                "plot": str(args.out),
+            }
+        )
+    )
+    return 0
