@@ -34,7 +34,8 @@ def main() -> None:
     timings, out = {}, {}
     t0 = time.perf_counter()
     demos = collect(args.task, args.demos, 0, args.data_dir)
-    good = [p for p, o in zip(demos["recordings"], demos["outcomes"], strict=True) if o == "success"]
+    pairs = zip(demos["recordings"], demos["outcomes"], strict=True)
+    good = [p for p, o in pairs if o == "success"]
     replays = [replay(p, args.data_dir) for p in good]
     paths = [r["recording"] for r in replays if r["outcome"] == "success"]
     timings["data_s"] = round(time.perf_counter() - t0, 1)
@@ -54,10 +55,11 @@ def main() -> None:
         print(name, out[name], flush=True)
     fisher = compare_to_baseline({k: v for k, v in results.items() if "observed" not in k},
                                  "state+force_informed")
-    q1 = compare_to_baseline({k: results[k] for k in ("state_ft+force_informed", "state_ft+observed")},
-                             "state_ft+observed")
-    plot = outcome_bars(results, args.data_dir / "policies.png", title=f"{args.task}: 30 rollouts each",
-                        stars={k: v["significant"] for k, v in fisher.items()})
+    q1_runs = ("state_ft+force_informed", "state_ft+observed")
+    q1 = compare_to_baseline({k: results[k] for k in q1_runs}, "state_ft+observed")
+    title = f"{args.task}: {args.n} rollouts each"
+    stars = {k: v["significant"] for k, v in fisher.items()}
+    plot = outcome_bars(results, args.data_dir / "policies.png", title=title, stars=stars)
     print(json.dumps({"task": args.task, "demos": args.demos, "train_demos": len(paths),
                       "epochs": args.epochs, "size": args.size, "results": out,
                       "fisher_vs_state": fisher, "fisher_q1": q1, "plot": str(plot),

@@ -8,7 +8,7 @@ class DexForceError(Exception):
 
 
 class ConfigError(DexForceError, ValueError):
-    """A parameter or input array is invalid (non-finite, out of range, wrong shape, unknown name)."""
+    """A parameter or input is invalid: non-finite, out of range, wrong shape, unknown name."""
 
 
 class ModelUnavailableError(DexForceError):

@@ -10,7 +10,6 @@ import os
 
 import mujoco
 
-
 from dexforce_core.errors import ModelUnavailableError
 
 FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "th")
