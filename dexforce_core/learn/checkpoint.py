@@ -67,7 +67,7 @@ def save_checkpoint(
     for name, value in counters.items():
         tensors[f"counters/{name}"] = torch.tensor([value], dtype=torch.int64)
     _atomic(directory / WEIGHTS_FILE, lambda tmp: save_file(tensors, tmp, metadata=metadata))
-    config = {"format": FORMAT, "policy": to_json_dict(policy.cfg)}
+    config: dict[str, Any] = {"format": FORMAT, "policy": to_json_dict(policy.cfg)}
     for name, cfg in (configs or {}).items():
         config[name] = cfg if isinstance(cfg, dict) else to_json_dict(cfg)
     config.update(epoch=epoch, step=step, metrics=metrics or {})

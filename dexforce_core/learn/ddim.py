@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import torch
-from diffusers import DDIMScheduler
+from diffusers.schedulers.scheduling_ddim import DDIMScheduler
 
 
 class FusedDdim:
@@ -25,7 +25,7 @@ class FusedDdim:
         scheduler.set_timesteps(num_inference_steps)
         cfg = scheduler.config
         self.timesteps = scheduler.timesteps.clone()
-        ratio = cfg.num_train_timesteps // num_inference_steps
+        ratio = cfg["num_train_timesteps"] // num_inference_steps
         alpha_bar = scheduler.alphas_cumprod.double()
         final = float(scheduler.final_alpha_cumprod)
         self._coefs = []
@@ -35,7 +35,7 @@ class FusedDdim:
             self._coefs.append(
                 (math.sqrt(1 - a), 1 / math.sqrt(a), math.sqrt(a_prev), math.sqrt(1 - a_prev))
             )
-        self.clip = float(cfg.clip_sample_range) if cfg.clip_sample else None
+        self.clip = float(cfg["clip_sample_range"]) if cfg["clip_sample"] else None
 
     def __len__(self) -> int:
         return len(self._coefs)

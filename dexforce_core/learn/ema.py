@@ -47,7 +47,8 @@ class Ema:
     def step(self, model: nn.Module) -> None:
         """Blend `model`'s current weights into the average and advance the counter."""
         decay = self.decay(self.optimization_step)
-        ema_params, params = [], []
+        ema_params: list[torch.Tensor] = []
+        params: list[torch.Tensor] = []
         for ema_p, p in zip(self.averaged.parameters(), model.parameters(), strict=True):
             if p.requires_grad:
                 ema_params.append(ema_p)

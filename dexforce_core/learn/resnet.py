@@ -84,8 +84,8 @@ class CropAugment(nn.Module):
             raise ConfigError(f"images must be {self.in_hw} (H, W), got {tuple(x.shape[-2:])}")
         (h, w), (ch, cw) = self.in_hw, self.out_hw
         if not self.training:
-            top, left = (h - ch) // 2, (w - cw) // 2
-            return x[..., top : top + ch, left : left + cw]
+            y0, x0 = (h - ch) // 2, (w - cw) // 2
+            return x[..., y0 : y0 + ch, x0 : x0 + cw]
         b = x.shape[0]
         top = torch.randint(0, h - ch + 1, (b, 1, 1), device=x.device)
         left = torch.randint(0, w - cw + 1, (b, 1, 1), device=x.device)

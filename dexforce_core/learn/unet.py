@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import torch
 import torch.nn.functional as F
@@ -29,6 +30,8 @@ from dexforce_core.learn.gemm_conv import GemmConv1d, GemmConvTranspose1d
 
 class SinusoidalPosEmb(nn.Module):
     """Step `k` `(B,)` -> `(B, dim)`: `[sin(k w_i), cos(k w_i)]`, `w_i = 10000^(-i/(dim/2-1))`."""
+
+    freqs: torch.Tensor
 
     def __init__(self, dim: int) -> None:
         super().__init__()
@@ -146,7 +149,7 @@ class ConditionalUnet1D(nn.Module):
         x = sample.transpose(1, 2)
         skips = []
         for pair, down in zip(self.downs, self.down_samples, strict=True):
-            for block in pair:
+            for block in cast(nn.ModuleList, pair):
                 x = block(x, next(films))
             skips.append(x)
             x = down(x)
@@ -154,7 +157,7 @@ class ConditionalUnet1D(nn.Module):
             x = block(x, next(films))
         for pair, up in zip(self.ups, self.up_samples, strict=True):
             x = torch.cat([x, skips.pop()], dim=1)
-            for block in pair:
+            for block in cast(nn.ModuleList, pair):
                 x = block(x, next(films))
             x = up(x)
         return self.final(x).transpose(1, 2)

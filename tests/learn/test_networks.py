@@ -90,3 +90,20 @@ def test_crop_is_random_in_training_and_central_in_eval():
     torch.testing.assert_close(out[:, 0, 1:, 0] - out[:, 0, :-1, 0], torch.full((64, 7), 10.0))
     central = crop.eval()(x)
     assert central[0, 0, 0, 0] == 11 and central.shape == (64, 1, 8, 8)
+
+
+@pytest.mark.parametrize("channels", [16, 128])  # oneDNN kernel / cached polyphase GEMM
+def test_no_grad_paths_match_pytorch_and_follow_weight_updates(channels):
+    torch.manual_seed(0)
+    up = GemmConvTranspose1d(channels, channels, 4, 2, 1)
+    conv = GemmConv1d(channels, 2 * channels, 5, padding=2)
+    x = torch.randn(1, channels, 8)
+    for _ in range(2):
+        with torch.inference_mode():
+            ref_up = nn.functional.conv_transpose1d(x, up.weight, up.bias, 2, 1)
+            torch.testing.assert_close(up(x), ref_up, atol=1e-5, rtol=1e-5)
+            ref = nn.functional.conv1d(x, conv.weight, conv.bias, padding=2)
+            torch.testing.assert_close(conv(x), ref, atol=1e-5, rtol=1e-5)
+        with torch.no_grad():  # an optimiser or EMA step changes the weights in place
+            up.weight.mul_(-2.0)
+            conv.weight.add_(1.0)
