@@ -87,6 +87,25 @@ def lr_at(step: int, cfg: TrainCfg, total_steps: int) -> float:
     return cfg.lr * 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress)))
 
 
+def make_optimizer(policy: DiffusionPolicy, cfg: TrainCfg) -> torch.optim.AdamW:
+    """AdamW over all policy parameters (fused kernel: one pass over the weights)."""
+    return torch.optim.AdamW(
+        policy.parameters(), cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay, fused=True
+    )
+
+
+def train_step(
+    policy: DiffusionPolicy, optimizer: torch.optim.Optimizer, ema: Ema, batch: dict
+) -> float:
+    """One optimisation step on `batch` (then the EMA update); returns the loss."""
+    loss = policy.compute_loss(batch)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+    ema.step(policy)
+    return loss.item()
+
+
 @dataclass
 class TrainResult:
     """Where the run is: directory, epochs and optimisation steps done, per-epoch losses."""
@@ -164,9 +183,7 @@ def _setup(data, policy_cfg, dataset_cfg, cfg: TrainCfg, directory: Path, resume
     torch.manual_seed(cfg.seed)
     normalizer = MinMaxNormalizer.fit(dataset.normalizer_data())
     policy = DiffusionPolicy(policy_cfg, normalizer).to(device)
-    optimizer = torch.optim.AdamW(
-        policy.parameters(), cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay, fused=True
-    )
+    optimizer = make_optimizer(policy, cfg)
     steps_per_epoch = math.ceil(len(dataset) / cfg.batch_size)
     run = _Run(
         policy, Ema(policy), optimizer, dataset, cfg, device, directory,
@@ -210,14 +227,10 @@ def _run_epoch(run: _Run, progress: Progress | None, should_stop) -> bool:
         batch = _to(run.dataset.get_batch(order[start : start + cfg.batch_size]), run.device)
         for group in run.optimizer.param_groups:
             group["lr"] = lr_at(run.step, cfg, run.total_steps)
-        loss = policy.compute_loss(batch)
-        run.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        run.optimizer.step()
-        run.ema.step(policy)
+        loss = train_step(policy, run.optimizer, run.ema, batch)
         run.step += 1
         run.steps_this_run += 1
-        total, count = total + loss.item(), count + 1
+        total, count = total + loss, count + 1
         stop = should_stop is not None and should_stop()
         if stop and start + cfg.batch_size < len(order):
             return True  # mid-epoch: the epoch is not counted and is redone on resume

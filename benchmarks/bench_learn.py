@@ -1,0 +1,9 @@
+"""Diffusion-policy training and inference speed (dexforce_core.bench.learn). Last line: JSON."""
+
+import json
+import sys
+
+from dexforce_core.bench.learn import run
+
+if __name__ == "__main__":
+    print(json.dumps(run(quick="--quick" in sys.argv)))
