@@ -18,7 +18,7 @@ from dexforce_core.learn import features
 from dexforce_core.learn.data import primary_object
 from dexforce_core.learn.dataset import DatasetCfg
 from dexforce_core.learn.policy import DiffusionPolicy
-from dexforce_core.pipeline.episodes import Episode, _Frames
+from dexforce_core.pipeline.episodes import Episode, FrameCollector
 from dexforce_core.tasks import Outcome, TaskEnv
 
 
@@ -65,7 +65,7 @@ def policy_rollout(
     env.reset(seed=seed)
     ctl = env.use_impedance()
     camera = WristCamera(env.model, env.info.image_size) if cfg.uses_image else None
-    frames = _Frames(env, camera)
+    frames = FrameCollector(env, camera)
     actor = PolicyActor(policy, cfg, len(env.info.fingers), seed)
     obj = primary_object(env.info.name)
     n_steps = int(round((env.info.duration_s + extra_s) * 30 / cfg.stride))

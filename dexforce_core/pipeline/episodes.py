@@ -54,8 +54,9 @@ def smooth_path(waypoints: Sequence[Waypoint]) -> Callable[[float], np.ndarray]:
     return at
 
 
-class _Frames:
-    """Collects frames of sensed data, object poses and extras."""
+class FrameCollector:
+    """Collects an episode frame by frame: what the robot senses, object and link poses,
+    wrist images (when given a camera) and extras such as targets."""
 
     def __init__(self, env: TaskEnv, camera=None):
         self.env, self.camera = env, camera
@@ -106,7 +107,7 @@ def kinesthetic_demo(env: TaskEnv, seed: int, *, init: dict | None = None) -> Ep
     rng = np.random.default_rng([seed, 1])
     path = smooth_path(env.task.script(init, env.tips(), rng))
     op = env.use_operator()
-    frames = _Frames(env)
+    frames = FrameCollector(env)
     n = int(round(env.info.duration_s / env.frame_dt))
     try:
         for _ in range(n):
@@ -132,7 +133,7 @@ def replay_targets(
     replay as a failure with the reason."""
     env.reset(init=init)
     ctl = env.use_impedance(gains)
-    frames = _Frames(env, camera)
+    frames = FrameCollector(env, camera)
     try:
         for x_d in targets:
             ctl.set_targets(env.data, x_d)
