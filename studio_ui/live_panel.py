@@ -1,0 +1,217 @@
+"""Live teaching: pick a task and seed, reset, drag the operator's hand, record, run the script.
+
+Every sim command goes through the server's `LiveSession` (its thread owns the MjData).
+One transform gizmo per active finger sits on that finger's operator goal: dragging it
+moves the goal (`LiveSession.set_operator_points`), the grip spring pulls the finger
+after it, and the live force arrows and targets follow. Drag events only record the
+newest goal (on the event loop, in order); the frame thread sends it once per frame
+(`flush_goals`), so a fast drag never queues stale goals. While the scripted operator
+runs, or right after a reset, the gizmos follow the fingertips.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+
+import numpy as np
+import viser
+
+from dexforce_core.errors import DexForceError
+from dexforce_core.tasks import task_names
+from server.live import LiveSession, LiveSnapshot
+from server.live_task import TaskLiveAdapter
+
+log = logging.getLogger(__name__)
+
+GIZMO_SCALE = 0.05
+LIVE_BUFFER = 1200  # snapshots kept for the rolling chart (~20 s at 60 per s)
+
+
+class LivePanel:
+    """Live-teaching controls and the drag gizmos; see the module docstring."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        live: LiveSession,
+        adapter: TaskLiveAdapter | None,
+        on_activate: Callable[[], None],
+        on_recorded: Callable[[str, str], None],
+    ) -> None:
+        self.server, self.live, self.adapter = server, live, adapter
+        self._on_activate, self._on_recorded = on_activate, on_recorded
+        gui = server.gui
+        tasks = task_names() or ("none",)
+        self.task = gui.add_dropdown("Task", tasks, initial_value=tasks[0])
+        self.seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
+        self.reset_button = gui.add_button("Reset", icon=viser.Icon.REPEAT)
+        self.run_buttons = gui.add_button_group("Sim", ("▶ run", "pause"))
+        self.record_buttons = gui.add_button_group("Recording", ("● record", "■ stop"))
+        self.script_button = gui.add_button("Run scripted operator", icon=viser.Icon.HAND_MOVE)
+        self.status = gui.add_markdown("Not started: pick a task and seed, then Reset.")
+        gui.add_markdown("Drag the gizmo on a fingertip to move it; the finger follows.")
+        self.gizmos: dict[str, viser.TransformControlsHandle] = {}
+        self._goals: dict[str, np.ndarray] = {}
+        self._pending = False
+        self._dragging: set[str] = set()
+        self._lock = threading.Lock()
+        self._follow = True
+        self._fingers: tuple[str, ...] = ()
+        self.history: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self._wire()
+        if not live.available:
+            self.status.content = "Live teaching is unavailable: no task simulation is installed."
+
+    # -- commands (GUI threads) --------------------------------------------------------
+
+    def reset(self, task: str | None = None, seed: int | None = None) -> LiveSnapshot:
+        task = task or str(self.task.value)
+        seed = int(self.seed.value if seed is None else seed)
+        snap = self.live.reset(task, seed)
+        tips = () if snap.frame is None else snap.frame.x_o
+        with self._lock:
+            self._goals = {f: tips[k].copy() for k, f in enumerate(snap.fingers)}
+            self._pending, self._follow = False, True
+            self.history.clear()
+        self._on_activate()
+        return snap
+
+    def run_script(self) -> None:
+        if self.adapter is None:
+            raise DexForceError("the live simulation has no scripted operator")
+        if self.live.snapshot().task is None:
+            self.reset()
+        with self._lock:
+            self._pending, self._follow = False, True
+        self.adapter.request_script()
+        self.live.play()
+        self._on_activate()
+
+    def start_recording(self) -> None:
+        if self.live.snapshot().task is None:
+            self.reset()
+        self.live.start_recording()
+        self.live.play()
+        self._on_activate()
+
+    def stop_recording(self) -> None:
+        path = self.live.stop_recording()
+        self._on_recorded(path.parent.name, path.stem)
+
+    # -- drawn by the frame thread -----------------------------------------------------
+
+    def flush_goals(self) -> None:
+        """Send the newest dragged goals to the live session (frame thread)."""
+        with self._lock:
+            if not self._pending:
+                return
+            goals = {f: g.tolist() for f, g in self._goals.items()}
+            self._pending = False
+        try:
+            self.live.set_operator_points(goals)
+        except DexForceError as exc:
+            log.warning("operator goals not applied: %s", exc)
+
+    def show(self, snap: LiveSnapshot) -> None:
+        """Place the gizmos and remember the forces (inside the frame's atomic block)."""
+        self._use_fingers(snap.fingers)
+        frame = snap.frame
+        if frame is None:
+            return
+        self.history.append((snap.sim_time, np.linalg.norm(frame.f, axis=-1), frame.contact.copy()))
+        del self.history[:-LIVE_BUFFER]
+        follow = self._follow or (self.adapter is not None and self.adapter.script_running)
+        for k, f in enumerate(snap.fingers):
+            gizmo = self.gizmos[f]
+            gizmo.visible = True
+            if follow and f not in self._dragging:
+                gizmo.position = frame.x_o[k]
+                with self._lock:
+                    self._goals[f] = frame.x_o[k].copy()
+
+    def status_text(self, snap: LiveSnapshot) -> str:
+        if snap.error:
+            return f"⚠ stopped: {snap.error}"
+        state = "running" if snap.playing else "paused"
+        parts = [f"{snap.task} seed {snap.seed}", state]
+        if self.adapter is not None and self.adapter.script_running:
+            parts.append("scripted operator")
+        if snap.recording_id:
+            parts.append(f"● recording {snap.recording_id} ({snap.frames_recorded} frames)")
+        return " · ".join(parts)
+
+    def hide(self) -> None:
+        for gizmo in self.gizmos.values():
+            gizmo.visible = False
+
+    def chart_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t (N,), |f| (N, n), contact (N, n)) of the kept snapshots."""
+        rows = list(self.history)
+        n = len(self._fingers)
+        if not rows:
+            return np.zeros(0), np.zeros((0, n)), np.zeros((0, n), dtype=bool)
+        return (
+            np.array([r[0] for r in rows]),
+            np.stack([r[1] for r in rows]),
+            np.stack([r[2] for r in rows]),
+        )
+
+    # -- internals ---------------------------------------------------------------------
+
+    def _use_fingers(self, fingers: tuple[str, ...]) -> None:
+        if fingers == self._fingers:
+            return
+        for gizmo in self.gizmos.values():
+            gizmo.remove()
+        self.gizmos = {}
+        for f in fingers:
+            gizmo = self.server.scene.add_transform_controls(
+                f"/live/operator/{f}", scale=GIZMO_SCALE, disable_rotations=True, depth_test=False
+            )
+            gizmo.on_update(self._on_drag_event(f))
+            self.gizmos[f] = gizmo
+        self._fingers = fingers
+        self.history.clear()
+
+    def _on_drag_event(self, finger: str):
+        async def on_drag(event) -> None:  # on the event loop: in order, never blocks
+            if event.phase == "start":
+                self._dragging.add(finger)
+            elif event.phase == "end":
+                self._dragging.discard(finger)
+            with self._lock:
+                self._goals[finger] = np.array(event.target.position, dtype=np.float64)
+                self._pending, self._follow = True, False
+
+        return on_drag
+
+    def _wire(self) -> None:
+        def guarded(action: Callable[[], object]) -> Callable[[object], None]:
+            def run(_event) -> None:
+                try:
+                    action()
+                except DexForceError as exc:
+                    self.status.content = f"⚠ {exc}"
+
+            return run
+
+        self.reset_button.on_click(guarded(self.reset))
+        self.script_button.on_click(guarded(self.run_script))
+        run_actions = {"▶ run": self._play, "pause": self.live.pause}
+        rec_actions = {"● record": self.start_recording, "■ stop": self.stop_recording}
+
+        @self.run_buttons.on_click
+        def _(event) -> None:
+            guarded(run_actions[event.target.value])(event)
+
+        @self.record_buttons.on_click
+        def _(event) -> None:
+            guarded(rec_actions[event.target.value])(event)
+
+    def _play(self) -> None:
+        if self.live.snapshot().task is None:
+            self.reset()
+        self.live.play()
+        self._on_activate()

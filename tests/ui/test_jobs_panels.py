@@ -1,0 +1,80 @@
+"""Stage 2, the k_f sweep and training through the page's job panels (real worker processes)."""
+
+from __future__ import annotations
+
+import numpy as np
+from ui_fake_jobs import FAILING_TRAIN
+from ui_testlib import DEMO, TASK, eventually
+
+from server.job_kinds import default_kinds
+from studio_ui.tuning import TuningPanel
+
+
+def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
+    studio.load_recording(TASK, DEMO)
+    probe.set_gui(studio.tuning.k_f_number, 0.005)
+    eventually(lambda: studio.k_f == 0.005, what="k_f")
+    probe.click(studio.tuning.replay_button)
+    pb = eventually(
+        lambda: studio.playback if studio.playback.primary.stage == "replay" else None,
+        timeout=60,
+        what="the replay to load",
+    )
+    assert pb.companion is not None and pb.companion.id == DEMO
+    assert pb.primary.meta.k_f == 0.005
+    assert "Stage 2: success" in studio.tuning.replay_progress.status.content
+    assert studio.tuning.replay_progress.bar.value == 100.0
+    eventually(lambda: studio.scene.stage2["ff"].visible, what="Stage-2 fingertips shown")
+    t = pb.t
+    np.testing.assert_allclose(  # blue: Stage 1 (the source); green: Stage 2 (the replay)
+        studio.scene.tips["ff"].position, pb.companion.arrays["x_o"][pb.companion.index(t), 0]
+    )
+    np.testing.assert_allclose(
+        studio.scene.stage2["ff"].position, pb.primary.arrays["x_o"][pb.primary.index(t), 0]
+    )
+    labels = [s["label"] for s in studio.timeline.chart.series]
+    assert "|f| ff (Stage 2)" in labels and "|f| ff (Stage 1)" in labels
+
+
+def test_sweep_result_is_plotted_with_its_range(studio):
+    panel: TuningPanel = studio.tuning
+    trials = [[0.004, "success", ""], [0.0045, "success", ""], [0.005, "partial", ""]]
+    panel.show_sweep({"k_min": 0.004, "k_max": 0.0045, "default_ok": True, "trials": trials})
+    assert "[0.004, 0.0045]" in panel.sweep_result.content
+    x, score, lo, inside = panel.sweep_chart.data
+    np.testing.assert_allclose(x, [0.004, 0.0045, 0.005])
+    np.testing.assert_allclose(score, [1.0, 1.0, 0.5])
+    np.testing.assert_allclose(inside, [1.0, 1.0, 0.0])
+
+
+def test_stage2_without_a_demo_says_what_to_do(studio, probe):
+    probe.click(studio.tuning.replay_button)
+    eventually(
+        lambda: "Load a Stage-1" in studio.tuning.replay_progress.status.content, what="hint"
+    )
+
+
+def test_a_train_job_that_cannot_run_shows_why(studio, probe):
+    probe.set_gui(studio.training.task, TASK)
+    probe.set_gui(studio.training.train_buttons, "train")
+    status = studio.training.train_progress.status
+    eventually(lambda: "⚠" in status.content, timeout=30, what="the failure message")
+    # No Stage-2 recordings yet: refused up front, with the reason.
+    assert "no Stage-2 (replay) recordings" in status.content
+
+
+def test_train_panel_shows_loss_eta_and_the_failure(studio_factory):
+    kinds = default_kinds()
+    kinds.register(FAILING_TRAIN)
+    studio = studio_factory(kinds)
+    panel = studio.training
+    panel.epochs.value = 4
+    job = panel.train()
+    eventually(lambda: panel.loss_chart is not None, timeout=30, what="a loss curve")
+    eventually(lambda: "ETA" in panel.train_progress.status.content or panel._job.done, what="ETA")
+    job = studio.services.jobs.wait(job.id, timeout=30)
+    assert job.state == "failed"
+    eventually(lambda: "ran out of data" in panel.train_progress.status.content, what="why")
+    assert "⚠" in panel.train_progress.status.content
+    x, loss = panel.loss_chart.data
+    assert len(loss) >= 2 and np.all(np.diff(loss) < 0)  # the reported losses, in order

@@ -1,0 +1,55 @@
+"""Live teaching through the page: the drag round trip, the scripted operator, recording."""
+
+from __future__ import annotations
+
+import numpy as np
+from ui_testlib import TASK, eventually
+
+from dexforce_core.recording import RecordingReader
+
+
+def test_dragging_a_handle_moves_the_finger(studio, probe):
+    probe.set_gui(studio.live.task, TASK)
+    probe.click(studio.live.reset_button)
+    gizmo = eventually(lambda: studio.live.gizmos.get("ff"), what="the ff gizmo")
+    start = eventually(lambda: studio.services.live.snapshot().frame, what="a live frame").x_o[0]
+    eventually(lambda: np.allclose(gizmo.position, start, atol=1e-6), what="gizmo on the tip")
+    probe.set_gui(studio.live.run_buttons, "▶ run")
+    goal = start + np.array([0.0, 0.0, 0.02])  # lift the fingertip 2 cm
+    probe.drag("/live/operator/ff", tuple(goal))
+    eventually(
+        lambda: np.allclose(studio.live.adapter._op.goal[0], goal, atol=1e-9),
+        what="the operator goal at the dragged position",
+    )
+    eventually(
+        lambda: studio.services.live.snapshot().frame.x_o[0, 2] > start[2] + 0.015,
+        timeout=5,
+        what="the fingertip to follow the goal",
+    )
+    tip = studio.services.live.snapshot().frame.x_o[0]
+    eventually(  # the page shows it: the blue sphere is drawn where the sim's tip is
+        lambda: np.linalg.norm(studio.scene.tips["ff"].position - tip) < 0.01, what="scene"
+    )
+    assert studio.mode == "live"
+
+
+def test_scripted_operator_runs_and_records_a_demo(studio, probe):
+    probe.set_gui(studio.live.task, TASK)
+    probe.click(studio.live.reset_button)
+    eventually(lambda: studio.services.live.snapshot().task == TASK, what="reset")
+    probe.set_gui(studio.live.record_buttons, "● record")
+    probe.click(studio.live.script_button)
+    eventually(lambda: studio.live.adapter.script_running, what="the script")
+    eventually(lambda: studio.services.live.snapshot().sim_time > 1.5, timeout=5, what="1.5 s")
+    gizmo = studio.live.gizmos["ff"].position
+    np.testing.assert_allclose(gizmo, studio.services.live.snapshot().frame.x_o[0], atol=0.01)
+    probe.set_gui(studio.live.record_buttons, "■ stop")
+    infos = eventually(
+        lambda: studio.services.store.list(task=TASK, stage="kinesthetic")[1:], what="recording"
+    )
+    made = [i for i in infos if i.id.startswith("live-")]
+    assert made and made[0].duration > 1.0
+    with RecordingReader(studio.services.store.path(TASK, made[0].id)) as rec:
+        assert "init" in rec.meta.extra  # replayable by Stage 2
+        assert "operator" in rec.arrays()
+    assert any(made[0].id in o for o in studio.recordings.pick.options)

@@ -1,0 +1,54 @@
+"""The viser websocket refuses pages that are not served from loopback (CSWSH, DNS rebinding)."""
+
+from __future__ import annotations
+
+import pytest
+import viser
+
+from studio_ui.origin_guard import allowed, install_origin_guard
+from studio_ui.probe import ViserProbe
+
+
+@pytest.fixture
+def bare_server():
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield server
+    server.stop()
+
+
+@pytest.mark.parametrize(
+    ("headers", "ok"),
+    [
+        ({"Host": "127.0.0.1:8080", "Origin": "http://127.0.0.1:8080"}, True),
+        ({"Host": "localhost:8080", "Origin": "http://localhost:3000"}, True),
+        ({"Host": "[::1]:8080", "Origin": "http://[::1]:8080"}, True),
+        ({"Host": "127.0.0.1:8080"}, True),  # not a browser
+        ({"Host": "127.0.0.1:8080", "Origin": "http://evil.example"}, False),
+        ({"Host": "127.0.0.1:8080", "Origin": "null"}, False),
+        ({"Host": "127.0.0.1:8080", "Origin": "file://"}, False),
+        ({"Host": "evil.example:8080", "Origin": "http://evil.example:8080"}, False),  # rebinding
+        ({"Host": "127.0.0.1.evil.example", "Origin": "http://127.0.0.1"}, False),
+        ({"Origin": "http://127.0.0.1"}, False),
+    ],
+)
+def test_allowed(headers, ok):
+    assert allowed(headers) is ok
+
+
+def test_remote_origin_is_closed_before_anything_is_sent(bare_server):
+    install_origin_guard(bare_server)
+    url = f"ws://127.0.0.1:{bare_server.get_port()}"
+    with ViserProbe(url, origin="http://evil.example", handshake=False) as evil:
+        with pytest.raises(ConnectionError, match="1008"):
+            evil.wait_for(lambda m: True, timeout=5)
+        assert evil.received == []
+    with ViserProbe(url, origin=f"http://127.0.0.1:{bare_server.get_port()}") as ok:
+        assert ok.received and ok.closed is None
+
+
+def test_connections_made_before_the_guard_are_checked(bare_server):
+    url = f"ws://127.0.0.1:{bare_server.get_port()}"
+    with ViserProbe(url, origin="http://evil.example") as early:  # let in: no guard yet
+        install_origin_guard(bare_server)
+        with pytest.raises(ConnectionError, match="1008"):
+            early.wait_for(lambda m: False, timeout=5)

@@ -1,0 +1,22 @@
+"""Names and helpers shared by the studio tests (a unique module name: tests/ has no
+__init__.py, so test helpers are imported by their own name)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+TASK = "slide_cube"
+DEMO = "kin-s000-demo"
+
+
+def eventually(check: Callable[[], object], timeout: float = 10.0, what: str = "condition"):
+    """Poll `check` until it returns a truthy value (returned) or `timeout` s pass."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = check()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
