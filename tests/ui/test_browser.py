@@ -1,0 +1,66 @@
+"""The page in a real browser: Debian's chromium driven by Playwright (software WebGL)."""
+
+from __future__ import annotations
+
+import io
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from ui_testlib import DEMO, TASK, eventually
+
+CHROMIUM = Path("/usr/bin/chromium")
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(
+        not CHROMIUM.exists(),
+        reason="needs Debian's chromium at /usr/bin/chromium (apt-get install chromium)",
+    ),
+]
+PANELS = ("Recordings", "Live", "k_f & Stage 2", "Annotate", "Train", "Timeline", "Wrist camera")
+
+
+def gray(png: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(png)).convert("L"), dtype=np.float64)
+
+
+def test_page_shows_the_scene_panels_and_follows_the_timeline(studio, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    pb = studio.load_recording(TASK, DEMO)
+    eventually(lambda: studio.frames_drawn > 0, what="the first frame")
+    # Software WebGL on two cores: skip shadows and image-based lighting to keep it quick.
+    studio.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+    studio.server.scene.configure_environment_map(hdri=None)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=str(CHROMIUM),
+            headless=True,
+            args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+        )
+        try:
+            page = browser.new_page(viewport={"width": 1024, "height": 640})
+            page.goto(f"http://127.0.0.1:{studio.server.get_port()}")
+            page.wait_for_function(  # the hand's meshes are on screen
+                "(window.__viserTestpoints?.rendererInfo?.render?.triangles ?? 0) > 10000",
+                timeout=90_000,
+            )
+            canvas = page.locator("canvas").first
+            before = gray(canvas.screenshot(timeout=90_000))
+            assert before.std() > 5.0, "the 3D view is blank"
+            for name in PANELS:
+                assert page.get_by_text(name, exact=True).first.is_visible(), name
+            (tmp_path / "page.png").write_bytes(page.screenshot())
+
+            slider = page.get_by_role("slider").first  # the timeline's (other tabs are closed)
+            slider.focus()
+            page.keyboard.press("End")
+            eventually(lambda: pb.t == pytest.approx(pb.t_end), what="the studio at the end")
+            time.sleep(1.0)  # a rendered frame or two
+            after = gray(canvas.screenshot(timeout=60_000))
+            changed = np.abs(after - before) > 20
+            assert changed.mean() > 0.002, "the scene did not change when the timeline moved"
+        finally:
+            browser.close()
