@@ -49,7 +49,8 @@ def synthetic_recording(root: Path, minutes: float) -> tuple[str, int]:
             w.write(
                 Frame(
                     t=t,
-                    x_o=np.array([[0.08 + 0.02 * phase, 0.05, 0.03]]),
+                    # the drift keeps every frame's x_o distinct: viser drops unchanged poses
+                    x_o=np.array([[0.08 + 0.02 * phase, 0.05 + 1e-6 * i, 0.03]]),
                     f=f,
                     moment=np.zeros((1, 3)),
                     contact=np.array([phase > 0.2]),
