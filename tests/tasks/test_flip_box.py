@@ -1,0 +1,66 @@
+"""flip_box: seeded resets, the heavy variant, the documented outcome criteria, and the
+paper's claim on one demo per variant (x_f replays tip the box, x_o replays do not)."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from dexforce_core.control import force_informed_targets
+from dexforce_core.pipeline import kinesthetic_demo, replay_targets
+from dexforce_core.tasks import TaskEnv
+from dexforce_core.tasks.flip_box import PLATE, SIZE
+from dexforce_core.transforms import quat_axis_angle
+
+
+@pytest.fixture(scope="module", params=["default", "heavy"])
+def env(request):
+    return TaskEnv("flip_box", request.param)
+
+
+def _pose(env, pos, quat):
+    adr = env.model.jnt_qposadr[env.model.joint("box").id]
+    env.data.qpos[adr : adr + 7] = [*pos, *quat]
+    env.data.qvel[:] = 0.0
+    mujoco.mj_forward(env.model, env.data)
+
+
+def test_heavy_box_is_100_g_heavier():
+    light, heavy = (TaskEnv("flip_box", v).model for v in ("default", "heavy"))
+    mass = [m.body_mass[m.body("box").id] for m in (light, heavy)]
+    assert mass[1] - mass[0] == pytest.approx(0.1)
+
+
+def test_seeded_reset_is_deterministic_and_steps(env):
+    a = env.reset(seed=7)
+    pose_a = np.concatenate(env.object_poses()["box"])
+    b = env.reset(seed=7)
+    np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()["box"]))
+    assert a == b
+    assert env.reset(seed=8) != a
+    assert not np.allclose(pose_a, np.concatenate(env.object_poses()["box"]))
+    env.use_impedance()
+    for _ in range(10):
+        env.step_frame()
+    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
+    assert env.outcome().label == "failure"  # untouched: the box still stands
+
+
+def test_outcome_criteria(env):
+    env.reset(seed=0)
+    y_axis = np.array([0.0, 1.0, 0.0])
+    _pose(env, [0.04, 0.05, 0.005 + SIZE[0]], quat_axis_angle(y_axis, -np.pi / 2))  # on its back
+    assert env.outcome().label == "success"
+    _pose(env, [0.09, 0.05, PLATE + SIZE[0]], quat_axis_angle(y_axis, np.pi / 2))  # on its front
+    assert env.outcome().label == "partial"
+
+
+def test_demo_xf_replay_tips_and_xo_replay_slips(env):
+    demo = kinesthetic_demo(env, seed=3)
+    assert demo.outcome.label == "success", demo.outcome.reason
+    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
+    assert 0.5 < np.linalg.norm(f, axis=-1).max() < 8.0  # a person's press, a few newtons
+    xf = replay_targets(env, demo.init, force_informed_targets(x_o, f, 0.0045))
+    assert xf.outcome.label == "success", xf.outcome.reason
+    assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
+    xo = replay_targets(env, demo.init, x_o)
+    assert xo.outcome.label == "failure", xo.outcome.reason

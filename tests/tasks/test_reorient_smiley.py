@@ -1,0 +1,63 @@
+"""reorient_smiley: seeded resets, the documented outcome criteria, and the paper's claim on
+one demo (the x_f replay rolls the block, the x_o replay does not)."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from dexforce_core.control import force_informed_targets
+from dexforce_core.pipeline import kinesthetic_demo, replay_targets
+from dexforce_core.tasks import TaskEnv
+from dexforce_core.tasks.reorient_smiley import HALF, MAT
+from dexforce_core.transforms import quat_axis_angle
+
+
+@pytest.fixture(scope="module")
+def env():
+    return TaskEnv("reorient_smiley")
+
+
+def _pose(env, pos, quat):
+    adr = env.model.jnt_qposadr[env.model.joint("smiley").id]
+    env.data.qpos[adr : adr + 7] = [*pos, *quat]
+    env.data.qvel[:] = 0.0
+    mujoco.mj_forward(env.model, env.data)
+
+
+def test_seeded_reset_is_deterministic_and_steps(env):
+    a = env.reset(seed=7)
+    pose_a = np.concatenate(env.object_poses()["smiley"])
+    b = env.reset(seed=7)
+    np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()["smiley"]))
+    assert a == b
+    assert env.reset(seed=8) != a
+    assert not np.allclose(pose_a, np.concatenate(env.object_poses()["smiley"]))
+    env.use_impedance()
+    for _ in range(10):
+        env.step_frame()
+    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
+    assert env.outcome().label == "failure"  # untouched: the smiley still faces away
+
+
+def test_outcome_criteria(env):
+    env.reset(seed=0)
+    at = [0.06, 0.05, MAT + HALF]
+    smiley_up = quat_axis_angle(np.array([0.0, 1.0, 0.0]), -np.pi / 2)  # rolled towards the palm
+    _pose(env, at, smiley_up)
+    assert env.outcome().label == "success"
+    _pose(env, at, quat_axis_angle(np.array([0.0, 1.0, 0.0]), np.pi / 2))  # rolled the other way
+    assert env.outcome().label == "partial"
+    _pose(env, [0.06, 0.05, MAT + HALF + 0.01], smiley_up)  # smiley up but not lying flat
+    assert env.outcome().label == "partial"
+
+
+def test_demo_xf_replay_rolls_and_xo_replay_slips(env):
+    demo = kinesthetic_demo(env, seed=3)
+    assert demo.outcome.label == "success", demo.outcome.reason
+    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
+    assert 0.5 < np.linalg.norm(f, axis=-1).max() < 8.0  # a person's press, a few newtons
+    xf = replay_targets(env, demo.init, force_informed_targets(x_o, f, 0.0045))
+    assert xf.outcome.label == "success", xf.outcome.reason
+    assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
+    xo = replay_targets(env, demo.init, x_o)
+    assert xo.outcome.label == "failure", xo.outcome.reason
