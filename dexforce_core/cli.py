@@ -17,9 +17,9 @@ from dexforce_core.errors import DexForceError
 
 # Modules of the library that contribute subcommands, in help order.
 COMMAND_MODULES = (
-    "dexforce_core.pipeline.cli",
-    "dexforce_core.learn.cli",
-    "dexforce_core.bench.cli",
+    "dexforce_core.commands.pipeline",
+    "dexforce_core.commands.learn",
+    "dexforce_core.commands.bench",
 )
 
 Registrar = Callable[[argparse._SubParsersAction], None]

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from dexforce_core.pipeline.cli import Bar
+from dexforce_core.commands.pipeline import Bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -17,9 +17,33 @@ def test_bench_sim_prints_json_last_line():
 
 
 def test_public_names_resolve():
-    import dexforce_core.control as control
-    import dexforce_core.hand as hand
+    import importlib
 
-    for module in (hand, control):
+    names = ("hand", "control", "recording", "tasks", "pipeline", "learn", "report")
+    modules = [importlib.import_module(f"dexforce_core.{n}") for n in names]
+    modules.append(importlib.import_module("studio_ui"))
+    for module in modules:
         for name in module.__all__:
             assert getattr(module, name) is not None
+
+
+def test_console_entry_lists_every_command():
+    out = subprocess.run(
+        [sys.executable, "-c", "import studio_ui.cli as c; c.main(['--help'])"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    for command in (
+        "tasks",
+        "collect",
+        "replay",
+        "sweep",
+        "train",
+        "evaluate",
+        "report",
+        "bench",
+        "serve",
+        "studio",
+    ):
+        assert command in out.stdout
