@@ -8,6 +8,12 @@ PIP    := $(PY) -m pip
 TORCH_SPEC ?= torch==2.13.0
 STAMP  := $(VENV)/.installed
 export MUJOCO_GL ?= egl
+# Offline copy of Menagerie's Allegro beside the clone (as in CI); otherwise the
+# mujoco-menagerie package downloads and caches it on first use.
+MENAGERIE_ROOT ?= $(abspath $(wildcard ../shared/menagerie))
+ifneq ($(MENAGERIE_ROOT),)
+export MENAGERIE_ROOT
+endif
 
 .PHONY: install studio serve test check format bench clean
 
@@ -40,8 +46,13 @@ format: install
 	$(VENV)/bin/ruff format dexforce_core server studio_ui tests benchmarks
 	$(VENV)/bin/ruff check --fix dexforce_core server studio_ui tests benchmarks
 
+# The quick benchmarks; `dexforce bench tasks` and benchmarks/bench_policies.py take longer.
 bench: install
 	$(VENV)/bin/dexforce bench sim
+	$(VENV)/bin/dexforce bench recording
+	$(VENV)/bin/dexforce bench learn
+	$(PY) benchmarks/bench_server.py
+	$(PY) benchmarks/bench_ui.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

@@ -97,8 +97,10 @@ def _seeks(path: Path, n: int, rng: np.random.Generator) -> dict:
     }
 
 
-def run(minutes: float = 5.0) -> dict:
-    """Run the benchmark on `minutes` of synthetic frames; returns a flat dict of numbers."""
+def run(minutes: float = 5.0, quick: bool = False) -> dict:
+    """Run the benchmark on `minutes` of synthetic frames (0.5 when `quick`); returns a
+    flat dict of numbers."""
+    minutes = 0.5 if quick else minutes
     n_frames = max(int(minutes * 60 * RATE_HZ), 10)
     rng = np.random.default_rng(0)
     work = Path(tempfile.mkdtemp(prefix="dexforce-bench-recording-"))
