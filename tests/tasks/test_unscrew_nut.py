@@ -1,0 +1,75 @@
+"""unscrew_nut: the thread's coupling, seeded resets per variant, the documented outcome
+criteria, and the paper's claim on one demo (x_f unscrews and grasps, x_o does not)."""
+
+import numpy as np
+import pytest
+
+from dexforce_core.control import force_informed_targets
+from dexforce_core.pipeline import kinesthetic_demo, replay_targets
+from dexforce_core.tasks import TaskEnv, get_task
+from dexforce_core.tasks.unscrew_nut import PITCH
+
+
+@pytest.fixture(scope="module")
+def env():
+    return TaskEnv("unscrew_nut")
+
+
+def _q(env, joint):
+    return env.data.qpos[env.model.jnt_qposadr[env.model.joint(joint).id]]
+
+
+def _turn(env, torque, frames):
+    dof = env.model.jnt_dofadr[env.model.joint("nut_turn").id]
+    for _ in range(frames):
+        env.data.qfrc_applied[:] = 0.0
+        env.data.qfrc_applied[dof] = torque
+        env.step_frame()
+    env.data.qfrc_applied[:] = 0.0
+
+
+def test_variants_sample_their_ranges():
+    task = get_task("unscrew_nut")
+    assert task.info.variants == ("default", "ood")
+    for variant, (lo, hi) in (("default", (0, 360)), ("ood", (360, 900))):
+        degs = [task.sample(np.random.default_rng(s), variant)["screwed_deg"] for s in range(40)]
+        assert lo <= min(degs) and max(degs) <= hi and max(degs) - min(degs) > 0.5 * (hi - lo)
+
+
+def test_thread_couples_turn_and_lift_by_the_pitch(env):
+    env.reset(init={"screwed_deg": 300.0})
+    turn0, lift0 = _q(env, "nut_turn"), _q(env, "nut_lift")
+    assert lift0 == pytest.approx(
+        PITCH * turn0 / (2 * np.pi), abs=3e-4
+    )  # the nut's weight sits in the thread
+    _turn(env, 0.004, 10)  # counter-clockwise seen from above: unscrews
+    turn1, lift1 = _q(env, "nut_turn"), _q(env, "nut_lift")
+    assert turn1 - turn0 > 0.5
+    assert lift1 - lift0 == pytest.approx(PITCH * (turn1 - turn0) / (2 * np.pi), rel=0.1)
+    assert env.outcome().label == "failure"  # still on the thread
+
+
+def test_seeded_reset_steps_and_outcome_criteria(env):
+    a = env.reset(seed=7)
+    assert env.reset(seed=7) == a and env.reset(seed=8) != a
+    env.use_impedance()
+    for _ in range(10):
+        env.step_frame()
+    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
+    assert env.outcome().label == "failure"
+    env.reset(init={"screwed_deg": 30.0})
+    _turn(env, 0.004, 15)  # off the end of the thread, resting on it
+    assert _q(env, "nut_turn") > 0
+    assert env.outcome().label == "partial"
+
+
+def test_demo_xf_replay_unscrews_and_grasps_and_xo_replay_does_not(env):
+    demo = kinesthetic_demo(env, seed=1)
+    assert demo.outcome.label == "success", demo.outcome.reason
+    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
+    assert 0.5 < np.linalg.norm(f, axis=-1).max() < 8.0  # a person's pinch, a few newtons
+    xf = replay_targets(env, demo.init, force_informed_targets(x_o, f, 0.0045))
+    assert xf.outcome.label == "success", xf.outcome.reason
+    assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
+    xo = replay_targets(env, demo.init, x_o)
+    assert xo.outcome.label != "success", xo.outcome.reason
