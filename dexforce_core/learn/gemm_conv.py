@@ -11,15 +11,45 @@ is computed as `W.view(O, C k) @ cols.T` with `cols (B Lout, C k)` gathered by
 PyTorch's kernel, which has less fixed cost. The modules subclass `nn.Conv1d` /
 `nn.ConvTranspose1d`, so parameters, initialisation and state-dict keys are PyTorch's;
 on CUDA they call cuDNN as usual.
+
+`kernel()` returns the layer's computation as a closure with that choice made and the
+weights reshaped once: a sampler calling the same layer 16 times builds it once (on
+this CPU the Python around a batch-1 conv costs as much as its arithmetic). Build and
+call it under the same grad mode, after any weight update that replaces tensors.
 """
 
 from __future__ import annotations
+
+import contextlib
+import contextvars
+from collections.abc import Callable, Iterator
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+Kernel = Callable[[torch.Tensor], torch.Tensor]
 SMALL_WEIGHT = 50_000  # measured crossover at batch 1 (64x64x5 faster in oneDNN, 128x128x5 not)
+
+
+_FORCE_STOCK = contextvars.ContextVar("force_stock_kernels", default=False)
+
+
+@contextlib.contextmanager
+def stock_kernels() -> Iterator[None]:
+    """Inside, every layer uses PyTorch's own kernels (a baseline for benchmarks)."""
+    token = _FORCE_STOCK.set(True)
+    try:
+        yield
+    finally:
+        _FORCE_STOCK.reset(token)
+
+
+def _stock(weight: torch.Tensor) -> bool:
+    """Whether PyTorch's own kernel is the better choice for this layer now."""
+    if weight.is_cuda or _FORCE_STOCK.get():
+        return True
+    return not torch.is_grad_enabled() and weight.numel() < SMALL_WEIGHT
 
 
 def _gemm(weight_2d: torch.Tensor, bias: torch.Tensor | None, cols: torch.Tensor) -> torch.Tensor:
@@ -29,30 +59,31 @@ def _gemm(weight_2d: torch.Tensor, bias: torch.Tensor | None, cols: torch.Tensor
     return torch.addmm(bias[:, None], weight_2d, cols.t())
 
 
-def _stock(x: torch.Tensor, weight: torch.Tensor) -> bool:
-    """Whether PyTorch's own kernel is the better choice for this call."""
-    return x.is_cuda or (not torch.is_grad_enabled() and weight.numel() < SMALL_WEIGHT)
-
-
 class GemmConv1d(nn.Conv1d):
     """`nn.Conv1d` as one GEMM on CPU: `(B, C, L)` -> `(B, O, Lout)`.
 
     Groups, dilation and non-zero padding modes fall back to PyTorch's kernel.
     """
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        padding = self.padding
+    def kernel(self) -> Kernel:
+        weight, bias, padding = self.weight, self.bias, self.padding
         plain = self.groups == 1 and self.dilation == (1,) and self.padding_mode == "zeros"
-        if isinstance(padding, str) or not plain or _stock(x, self.weight):
-            return super().forward(x)
-        b, c, _ = x.shape
-        (k,), (s,), (p,) = self.kernel_size, self.stride, padding
-        xp = F.pad(x, (p, p)) if p else x
-        cols = xp.unfold(2, k, s)  # (B, C, Lout, k)
-        l_out = cols.shape[2]
-        cols = cols.permute(0, 2, 1, 3).reshape(b * l_out, c * k)
-        y = _gemm(self.weight.view(self.out_channels, -1), self.bias, cols)
-        return y.view(self.out_channels, b, l_out).transpose(0, 1)
+        if isinstance(padding, str) or not plain or _stock(weight):
+            return lambda x: self._conv_forward(x, weight, bias)
+        o, (k,), (s,), (p,) = self.out_channels, self.kernel_size, self.stride, padding
+        weight_2d = weight.view(o, -1)
+
+        def conv(x: torch.Tensor) -> torch.Tensor:
+            b, c, _ = x.shape
+            cols = (F.pad(x, (p, p)) if p else x).unfold(2, k, s)  # (B, C, Lout, k)
+            l_out = cols.shape[2]
+            cols = cols.permute(0, 2, 1, 3).reshape(b * l_out, c * k)
+            return _gemm(weight_2d, bias, cols).view(o, b, l_out).transpose(0, 1)
+
+        return conv
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.kernel()(x)
 
 
 class GemmConvTranspose1d(nn.ConvTranspose1d):
@@ -63,30 +94,31 @@ class GemmConvTranspose1d(nn.ConvTranspose1d):
     the windows `(x[m-1], x[m], x[m+1])` with a `(2 O, 3 C)` weight. `(B, C, L)` -> `(B, O, 2L)`.
     """
 
-    _cache: tuple[tuple, torch.Tensor] | None = None
-
-    def forward(self, x: torch.Tensor, output_size: list[int] | None = None) -> torch.Tensor:
+    def kernel(self) -> Kernel:
         layout = (self.kernel_size, self.stride, self.padding, self.output_padding, self.groups)
-        standard = layout == ((4,), (2,), (1,), (0,), 1) and output_size is None
-        if not standard or _stock(x, self.weight):
-            return super().forward(x, output_size)
-        b, c, length = x.shape
+        if layout != ((4,), (2,), (1,), (0,), 1) or _stock(self.weight):
+            return lambda x: super(GemmConvTranspose1d, self).forward(x)
         o = self.out_channels
-        cols = F.pad(x, (1, 1)).unfold(2, 3, 1).permute(0, 2, 1, 3).reshape(b * length, c * 3)
+        weight_2d = self._polyphase_weight()
         bias = None if self.bias is None else self.bias.repeat(2)
-        y = _gemm(self._polyphase_weight(), bias, cols).view(2, o, b, length)
-        return y.permute(2, 1, 3, 0).reshape(b, o, 2 * length)
+
+        def conv_transpose(x: torch.Tensor) -> torch.Tensor:
+            b, c, length = x.shape
+            cols = F.pad(x, (1, 1)).unfold(2, 3, 1).permute(0, 2, 1, 3).reshape(b * length, 3 * c)
+            y = _gemm(weight_2d, bias, cols).view(2, o, b, length)
+            return y.permute(2, 1, 3, 0).reshape(b, o, 2 * length)
+
+        return conv_transpose
 
     def _polyphase_weight(self) -> torch.Tensor:
-        """The `(2 O, 3 C)` weight; kept between calls without autograd until W changes."""
-        w = self.weight  # (C, O, 4)
-        key = (w.data_ptr(), w._version, w.dtype, w.device)
-        if not torch.is_grad_enabled() and self._cache is not None and self._cache[0] == key:
-            return self._cache[1]
+        """`(C, O, 4)` -> `(2 O, 3 C)`: rows [even outputs; odd outputs], columns (c, window)."""
+        w = self.weight
         zero = torch.zeros_like(w[:, :, 0])
         even = torch.stack([w[:, :, 3], w[:, :, 1], zero], dim=-1)
         odd = torch.stack([zero, w[:, :, 2], w[:, :, 0]], dim=-1)
-        w_big = torch.cat([even, odd], dim=1).permute(1, 0, 2).reshape(2 * self.out_channels, -1)
-        if not torch.is_grad_enabled():
-            self._cache = (key, w_big)
-        return w_big
+        return torch.cat([even, odd], dim=1).permute(1, 0, 2).reshape(2 * self.out_channels, -1)
+
+    def forward(self, x: torch.Tensor, output_size: list[int] | None = None) -> torch.Tensor:
+        if output_size is not None:
+            return super().forward(x, output_size)
+        return self.kernel()(x)

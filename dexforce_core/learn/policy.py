@@ -197,7 +197,8 @@ class DiffusionPolicy(nn.Module):
         """Sample actions: `action (B, Ta, Da)` and `action_pred (B, horizon, Da)`.
 
         `action` are the `n_action_steps` to execute, starting at the last observed step.
-        `generator` (a CPU generator) makes the initial noise reproducible.
+        `generator` (a CPU generator) makes the initial noise reproducible. Call `.eval()`
+        first (`load_policy` does) so images are centre-cropped, not randomly.
         """
         cond = self.encode_obs(obs)
         device = cond.device
@@ -205,8 +206,9 @@ class DiffusionPolicy(nn.Module):
         film_step = self.unet.film_step(self.sampler.timesteps.to(device))
         shape = (cond.shape[0], self.cfg.horizon, self.cfg.action_dim)
         x = torch.randn(shape, generator=generator).to(device)
+        denoise = self.unet.denoiser()
         for i in range(len(self.sampler)):
-            eps = self.unet.denoise(x, film_cond + film_step[i])
+            eps = denoise(x, film_cond + film_step[i])
             x = self.sampler.step(i, x, eps)
         action_pred = self.normalizer.unnormalize("action", x)
         start = self.cfg.n_obs_steps - 1

@@ -10,7 +10,8 @@ where `step_emb` is a 128-d sinusoidal embedding followed by an MLP. The linear 
 of all blocks are stored as one matrix: the film parameters of all blocks come from
 one matmul, and because the map is linear the step part and the condition part can
 be computed separately (`film_step`, `film_cond`) and summed. Inference uses that to
-encode the observation once and precompute the step part for every DDIM step.
+encode the observation once and precompute the step part for every DDIM step, and
+`denoiser()` to set up the layers once for all steps.
 Parameters and outputs match the reference layout (down/up sampling, skip pattern);
 the convolutions run as GEMMs on CPU (`gemm_conv`).
 """
@@ -18,14 +19,14 @@ the convolutions run as GEMMs on CPU (`gemm_conv`).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import cast
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from dexforce_core.learn.gemm_conv import GemmConv1d, GemmConvTranspose1d
+from dexforce_core.learn.gemm_conv import GemmConv1d, GemmConvTranspose1d, Kernel
 
 
 class SinusoidalPosEmb(nn.Module):
@@ -52,12 +53,23 @@ class Conv1dBlock(nn.Module):
         self.conv = GemmConv1d(c_in, c_out, kernel_size, padding=kernel_size // 2)
         self.norm = nn.GroupNorm(n_groups, c_out)
 
+    def kernel(self) -> Kernel:
+        conv, norm = self.conv.kernel(), self.norm
+        groups, weight, bias, eps = norm.num_groups, norm.weight, norm.bias, norm.eps
+        return lambda x: F.mish(F.group_norm(conv(x), groups, weight, bias, eps))
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return F.mish(self.norm(self.conv(x)))
+        return self.kernel()(x)
+
+
+FilmKernel = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 class ResBlock1d(nn.Module):
-    """Two Conv1dBlocks with FiLM between them and a 1x1 residual when channels change."""
+    """Two Conv1dBlocks with FiLM between them and a 1x1 residual when channels change.
+
+    `x (B, C_in, T)`, `film (B, 2 C_out)` = [scale, bias] -> `(B, C_out, T)`.
+    """
 
     def __init__(self, c_in: int, c_out: int, kernel_size: int, n_groups: int) -> None:
         super().__init__()
@@ -66,11 +78,19 @@ class ResBlock1d(nn.Module):
         self.residual = GemmConv1d(c_in, c_out, 1) if c_in != c_out else nn.Identity()
         self.film_dim = 2 * c_out
 
+    def kernel(self) -> FilmKernel:
+        block1, block2 = self.block1.kernel(), self.block2.kernel()
+        residual = self.residual.kernel() if isinstance(self.residual, GemmConv1d) else None
+
+        def res_block(x: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
+            scale, bias = film.unsqueeze(-1).chunk(2, dim=1)
+            h = block2(torch.addcmul(bias, scale, block1(x)))
+            return h + (x if residual is None else residual(x))
+
+        return res_block
+
     def forward(self, x: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
-        """`x (B, C_in, T)`, `film (B, 2 C_out)` = [scale, bias] -> `(B, C_out, T)`."""
-        scale, bias = film.unsqueeze(-1).chunk(2, dim=1)
-        h = torch.addcmul(bias, scale, self.block1(x))
-        return self.block2(h) + self.residual(x)
+        return self.kernel()(x, film)
 
 
 class ConditionalUnet1D(nn.Module):
@@ -145,19 +165,43 @@ class ConditionalUnet1D(nn.Module):
 
     def denoise(self, sample: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
         """U-Net pass with precomputed FiLM parameters `film (B, F)`; `(B, T, Da)` out."""
-        films = iter(film.split(self._film_sizes, dim=1))
-        x = sample.transpose(1, 2)
-        skips = []
-        for pair, down in zip(self.downs, self.down_samples, strict=True):
-            for block in cast(nn.ModuleList, pair):
+        return self.denoiser()(sample, film)
+
+    def denoiser(self) -> FilmKernel:
+        """`denoise` as a closure with every layer's kernel built once (see `gemm_conv`).
+
+        Build it under the grad mode it will run in; a sampler builds it per call and
+        reuses it for all its steps.
+        """
+        downs = [[b.kernel() for b in cast(list[ResBlock1d], pair)] for pair in self.downs]
+        down_samples = [_kernel_or_none(m) for m in self.down_samples]
+        mids = [b.kernel() for b in cast(list[ResBlock1d], self.mids)]
+        ups = [[b.kernel() for b in cast(list[ResBlock1d], pair)] for pair in self.ups]
+        up_samples = [cast(GemmConvTranspose1d, m).kernel() for m in self.up_samples]
+        final_block = cast(Conv1dBlock, self.final[0]).kernel()
+        final_conv = cast(GemmConv1d, self.final[1]).kernel()
+        sizes = self._film_sizes
+
+        def denoise(sample: torch.Tensor, film: torch.Tensor) -> torch.Tensor:
+            films = iter(film.split(sizes, dim=1))
+            x = sample.transpose(1, 2)
+            skips = []
+            for pair, down in zip(downs, down_samples, strict=True):
+                for block in pair:
+                    x = block(x, next(films))
+                skips.append(x)
+                x = x if down is None else down(x)
+            for block in mids:
                 x = block(x, next(films))
-            skips.append(x)
-            x = down(x)
-        for block in self.mids:
-            x = block(x, next(films))
-        for pair, up in zip(self.ups, self.up_samples, strict=True):
-            x = torch.cat([x, skips.pop()], dim=1)
-            for block in cast(nn.ModuleList, pair):
-                x = block(x, next(films))
-            x = up(x)
-        return self.final(x).transpose(1, 2)
+            for pair, up in zip(ups, up_samples, strict=True):
+                x = torch.cat([x, skips.pop()], dim=1)
+                for block in pair:
+                    x = block(x, next(films))
+                x = up(x)
+            return final_conv(final_block(x)).transpose(1, 2)
+
+        return denoise
+
+
+def _kernel_or_none(module: nn.Module) -> Kernel | None:
+    return module.kernel() if isinstance(module, GemmConv1d) else None

@@ -107,3 +107,19 @@ def test_no_grad_paths_match_pytorch_and_follow_weight_updates(channels):
         with torch.no_grad():  # an optimiser or EMA step changes the weights in place
             up.weight.mul_(-2.0)
             conv.weight.add_(1.0)
+
+
+def test_stock_kernels_baseline_computes_the_same_unet():
+    from dexforce_core.learn.gemm_conv import stock_kernels
+
+    torch.manual_seed(0)
+    unet = ConditionalUnet1D(
+        6, 10, down_dims=(16, 256), kernel_size=5, n_groups=8, step_embed_dim=32
+    )
+    x, k, cond = torch.randn(2, 16, 6), torch.tensor([3, 77]), torch.randn(2, 10)
+    for grad in (True, False):
+        with torch.set_grad_enabled(grad):
+            ours = unet(x, k, cond)
+            with stock_kernels():
+                stock = unet(x, k, cond)
+        torch.testing.assert_close(ours, stock, atol=1e-5, rtol=1e-4)
