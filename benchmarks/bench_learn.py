@@ -6,4 +6,5 @@ import sys
 from dexforce_core.bench.learn import run
 
 if __name__ == "__main__":
-    print(json.dumps(run(quick="--quick" in sys.argv)))
+    threads = int(sys.argv[sys.argv.index("--threads") + 1]) if "--threads" in sys.argv else None
+    print(json.dumps(run(quick="--quick" in sys.argv, num_threads=threads)))

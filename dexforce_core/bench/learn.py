@@ -5,18 +5,20 @@ Configs (issue 8): "state" = `state_ft` with 4 fingers (43-d state, 12-d actions
 U-Net down_dims 256/512/1024 (the paper's) and 64/128/256. Training: samples/s of
 full optimisation steps at batch 64 (loss, backward, fused AdamW, EMA). Inference:
 `predict_action` latency, batch 1, 16 DDIM steps. Times are medians over repeats
-lasting `budget_s` (after one warm-up); `*_best` are minima (the machine is shared:
-the median includes waiting for a core, the minimum less so).
+lasting `budget_s` (after a warm-up call); `*_best` are minima (the machine is shared:
+the median includes waiting for a core, the minimum less so); `*_cpu*` use the
+process's CPU time instead of wall time: with one torch thread that is the cost on an
+idle core whatever the load (with two it also counts both threads' waiting).
 
 "stock" rows run the same model the way the reference implementation does:
-PyTorch's own conv kernels (oneDNN), conditioning recomputed at each denoising step
-and `diffusers.DDIMScheduler.step`. They are the same-machine baseline for the
-reference figures of the brief, which were measured elsewhere (`reference`).
+PyTorch's own conv kernels (`stock_kernels()`), the U-Net called as a module with its
+conditioning recomputed at each denoising step, and `diffusers.DDIMScheduler.step`.
+They are the same-machine baseline for the reference figures of the brief, which were
+measured elsewhere (`reference`).
 """
 
 from __future__ import annotations
 
-import copy
 import os
 import time
 from collections.abc import Callable
@@ -24,10 +26,9 @@ from typing import Any
 
 import torch
 from diffusers.schedulers.scheduling_ddim import DDIMScheduler
-from torch import nn
 
 from dexforce_core.learn import DiffusionPolicy, DiffusionPolicyCfg, Ema, MinMaxNormalizer
-from dexforce_core.learn.gemm_conv import GemmConv1d, GemmConvTranspose1d
+from dexforce_core.learn.gemm_conv import stock_kernels
 from dexforce_core.learn.train import TrainCfg, make_optimizer, train_step
 
 SIZES = {"256/512/1024": (256, 512, 1024), "64/128/256": (64, 128, 256)}
@@ -43,8 +44,13 @@ REFERENCE = {
 BATCH = 64
 
 
-def run(quick: bool = False, budget_s: float = 2.0) -> dict:
-    """Measure every config; `quick` = small U-Net only, short budget, batch-8 image training."""
+def run(quick: bool = False, budget_s: float = 2.0, num_threads: int | None = None) -> dict:
+    """Measure every config; `quick` = small U-Net only, short budget, batch-8 image training.
+
+    `num_threads` sets torch's thread count for the run (default: leave it as it is).
+    """
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
     sizes = {"64/128/256": SIZES["64/128/256"]} if quick else SIZES
     budget_s = 0.3 if quick else budget_s
     result: dict = {
@@ -65,10 +71,10 @@ def run(quick: bool = False, budget_s: float = 2.0) -> dict:
                 row["train_batch"] = batch_size
             result[f"{name} {size}"] = row
             if name == "state":
-                stock = _stock(policy)
-                result[f"stock {name} {size}"] = _measure(
-                    stock, lambda obs, p=stock: _stock_predict(p, obs), batch_size, budget_s
-                )
+                with stock_kernels():
+                    result[f"stock {name} {size}"] = _measure(
+                        policy, lambda obs, p=policy: _stock_predict(p, obs), batch_size, budget_s
+                    )
     result["reference"] = REFERENCE
     result["targets"] = _targets(result)
     return result
@@ -87,47 +93,45 @@ def _batch(cfg: DiffusionPolicyCfg, batch_size: int) -> dict:
 
 
 def _measure(policy: DiffusionPolicy, predict: Callable, batch_size: int, budget_s: float) -> dict:
-    batch = _batch(policy.cfg, batch_size)
+    batch, small = _batch(policy.cfg, batch_size), _batch(policy.cfg, 4)
     optimizer, ema = make_optimizer(policy, TrainCfg()), Ema(policy)
     policy.train()
-    train_times = _times(lambda: train_step(policy, optimizer, ema, batch), budget_s)
-    obs = {k: v[:1] for k, v in _batch(policy.cfg, 1)["obs"].items()}
+    train_step(policy, optimizer, ema, small)  # warm-up on a small batch: image steps are long
+    train_wall, train_cpu = _times(
+        lambda: train_step(policy, optimizer, ema, batch), budget_s, min_repeats=1
+    )
+    obs = _batch(policy.cfg, 1)["obs"]
     policy.eval()
-    infer_times = _times(lambda: predict(obs), budget_s)
+    predict(obs)
+    infer_wall, infer_cpu = _times(lambda: predict(obs), budget_s, min_repeats=3)
     return {
-        "train_samples_per_s": round(batch_size / _median(train_times), 1),
-        "train_samples_per_s_best": round(batch_size / min(train_times), 1),
-        "inference_ms": round(1e3 * _median(infer_times), 1),
-        "inference_ms_best": round(1e3 * min(infer_times), 1),
+        "train_samples_per_s": round(batch_size / _median(train_wall), 1),
+        "train_samples_per_s_best": round(batch_size / min(train_wall), 1),
+        "train_samples_per_cpu_s": round(batch_size / _median(train_cpu), 1),
+        "inference_ms": round(1e3 * _median(infer_wall), 1),
+        "inference_ms_best": round(1e3 * min(infer_wall), 1),
+        "inference_cpu_ms": round(1e3 * _median(infer_cpu), 1),
     }
 
 
-def _times(fn: Callable[[], object], budget_s: float, min_repeats: int = 2) -> list[float]:
-    fn()  # warm-up: allocations, kernel selection
-    times: list[float] = []
+def _times(
+    fn: Callable[[], object], budget_s: float, min_repeats: int
+) -> tuple[list[float], list[float]]:
+    """Wall and process-CPU seconds of calls repeated for `budget_s` (at least `min_repeats`)."""
+    wall: list[float] = []
+    cpu: list[float] = []
     start = time.perf_counter()
-    while len(times) < min_repeats or time.perf_counter() - start < budget_s:
-        t0 = time.perf_counter()
+    while len(wall) < min_repeats or time.perf_counter() - start < budget_s:
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return times
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return wall, cpu
 
 
 def _median(values: list[float]) -> float:
     ordered = sorted(values)
     return ordered[len(ordered) // 2]
-
-
-def _stock(policy: DiffusionPolicy) -> DiffusionPolicy:
-    """A copy of `policy` whose convolutions run PyTorch's own kernels (same weights)."""
-    stock = copy.deepcopy(policy)
-    for module in stock.modules():
-        # The Gemm classes only override forward(): back to the parent class = stock kernels.
-        if type(module) is GemmConv1d:
-            module.__class__ = nn.Conv1d  # type: ignore[assignment]
-        elif type(module) is GemmConvTranspose1d:
-            module.__class__ = nn.ConvTranspose1d  # type: ignore[assignment]
-    return stock
 
 
 @torch.no_grad()
