@@ -197,11 +197,12 @@ class DiffusionPolicy(nn.Module):
         """Sample actions: `action (B, Ta, Da)` and `action_pred (B, horizon, Da)`.
 
         `action` are the `n_action_steps` to execute, starting at the last observed step.
-        `generator` (a CPU generator) makes the initial noise reproducible. Call `.eval()`
-        first (`load_policy` does) so images are centre-cropped, not randomly.
+        `generator` (a CPU generator) makes the initial noise reproducible. `obs` may be
+        on the CPU; the outputs are on the policy's device. Call `.eval()` first
+        (`load_policy` does) so images are centre-cropped, not randomly.
         """
-        cond = self.encode_obs(obs)
-        device = cond.device
+        device = self.unet.film.weight.device
+        cond = self.encode_obs({k: v.to(device) for k, v in obs.items()})
         film_cond = self.unet.film_cond(cond)
         film_step = self.unet.film_step(self.sampler.timesteps.to(device))
         shape = (cond.shape[0], self.cfg.horizon, self.cfg.action_dim)
