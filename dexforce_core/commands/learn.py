@@ -28,6 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--resume", action="store_true", help="continue the run from its last checkpoint"
     )
+    p.add_argument(
+        "--threads", type=int, default=None, help="torch threads (1 is fastest on a busy CPU)"
+    )
     p.set_defaults(func=_train)
 
     p = sub.add_parser(
@@ -67,6 +70,7 @@ def _train(args: argparse.Namespace) -> int:
             resume=args.resume,
             size=args.size,
             batch_size=args.batch_size,
+            threads=args.threads,
             progress=bar,
         )
     finally:

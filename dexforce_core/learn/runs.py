@@ -58,6 +58,7 @@ def train_policy(
     resume: bool = False,
     size: str = "small",
     batch_size: int = 64,
+    threads: int | None = None,
     progress: Progress | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> dict:
@@ -101,7 +102,7 @@ def train_policy(
             f"epoch={p['epoch']}/{epochs} loss={p['loss']:.5f} eta_s={p['eta_s']:.0f}",
         )
 
-    tcfg = TrainCfg(epochs=epochs, batch_size=batch_size, seed=seed)
+    tcfg = TrainCfg(epochs=epochs, batch_size=batch_size, seed=seed, num_threads=threads)
     result = train(
         dataset, pcfg, dcfg, tcfg, out, progress=report, resume=resume, should_stop=should_stop
     )
