@@ -17,6 +17,12 @@ log = logging.getLogger(__name__)
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("serve", help="run the REST API server (OpenAPI at /docs)")
+    add_server_arguments(p)
+    p.set_defaults(func=serve)
+
+
+def add_server_arguments(p: argparse.ArgumentParser) -> None:
+    """The API server's options, shared by `dexforce serve` and `dexforce studio`."""
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
     p.add_argument("--data-dir", default="recordings", help="recordings and job database")
@@ -29,7 +35,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.add_argument("--max-upload-mb", type=float, default=256.0, help="request body cap (MiB)")
     p.add_argument("--workers", type=int, default=None, help="job worker processes at once")
-    p.set_defaults(func=serve)
 
 
 def settings_from_args(args: argparse.Namespace) -> Settings:

@@ -19,17 +19,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "studio page always binds 127.0.0.1; --host only moves the API (which then "
         "needs --token or DEXFORCE_TOKEN).",
     )
-    p.add_argument("--host", default="127.0.0.1", help="API address (default: 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8000, help="API port (default: 8000)")
+    from server.cli import add_server_arguments
+
+    add_server_arguments(p)
     p.add_argument("--viser-port", type=int, default=8080, help="studio page port (default: 8080)")
-    p.add_argument("--data-dir", default="recordings", help="recordings and job database")
-    p.add_argument("--token", default=None, help="API token (default: $DEXFORCE_TOKEN)")
-    p.add_argument(
-        "--allow-host", action="append", default=[], metavar="NAME",
-        help="extra Host header name the API accepts (repeatable)",
-    )  # fmt: skip
-    p.add_argument("--max-upload-mb", type=float, default=256.0, help="request body cap (MiB)")
-    p.add_argument("--workers", type=int, default=None, help="job worker processes at once")
     p.set_defaults(func=run)
 
 

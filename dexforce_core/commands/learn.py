@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from dexforce_core.commands.pipeline import Bar
+from dexforce_core.commands.pipeline import run_with_bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -58,23 +58,20 @@ def _train(args: argparse.Namespace) -> int:
     paths = sorted((args.data_dir / args.task).glob("rep-*.mcap"))
     paths = [p for p in paths if RecordingReader(p).meta.success == "success"][: args.limit]
     run = args.run or f"{args.task}-{args.observation}-{args.action}"
-    bar = Bar(f"train {run}")
-    try:
-        summary = train_policy(
-            paths,
-            args.data_dir / "policies" / run,
-            observation=args.observation,
-            action=args.action,
-            epochs=args.epochs,
-            seed=args.seed,
-            resume=args.resume,
-            size=args.size,
-            batch_size=args.batch_size,
-            threads=args.threads,
-            progress=bar,
-        )
-    finally:
-        bar.close()
+    summary = run_with_bar(
+        f"train {run}",
+        train_policy,
+        paths,
+        args.data_dir / "policies" / run,
+        observation=args.observation,
+        action=args.action,
+        epochs=args.epochs,
+        seed=args.seed,
+        resume=args.resume,
+        size=args.size,
+        batch_size=args.batch_size,
+        threads=args.threads,
+    )
     summary.pop("recordings", None)
     print(json.dumps(summary))
     return 0
@@ -83,18 +80,15 @@ def _train(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from dexforce_core.learn.runs import evaluate
 
-    bar = Bar(f"evaluate {args.checkpoint.name}")
-    try:
-        result = evaluate(
-            args.checkpoint,
-            args.data_dir,
-            n=args.n,
-            variant=args.variant,
-            seed=args.seed,
-            progress=bar,
-        )
-    finally:
-        bar.close()
+    result = run_with_bar(
+        f"evaluate {args.checkpoint.name}",
+        evaluate,
+        args.checkpoint,
+        args.data_dir,
+        n=args.n,
+        variant=args.variant,
+        seed=args.seed,
+    )
     print(json.dumps({k: v for k, v in result.items() if k != "recordings"}))
     return 0
 

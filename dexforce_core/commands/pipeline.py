@@ -70,7 +70,8 @@ def _tasks(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(desc: str, fn, *a, **kw) -> dict:
+def run_with_bar(desc: str, fn, *a, **kw) -> dict:
+    """`fn(*a, progress=<a bar>, **kw)`, closing the bar however it ends."""
     bar = Bar(desc)
     try:
         return fn(*a, progress=bar, **kw)
@@ -81,7 +82,7 @@ def _run(desc: str, fn, *a, **kw) -> dict:
 def _collect(args: argparse.Namespace) -> int:
     from dexforce_core.pipeline import collect
 
-    result = _run(
+    result = run_with_bar(
         f"collect {args.task}",
         collect,
         args.task,
@@ -104,7 +105,7 @@ def _replay(args: argparse.Namespace) -> int:
 
     print(
         json.dumps(
-            _run(
+            run_with_bar(
                 "replay",
                 replay,
                 args.recording,
@@ -121,7 +122,7 @@ def _replay(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     from dexforce_core.pipeline import sweep
 
-    result = _run("sweep", sweep, args.recording, workers=args.workers)
+    result = run_with_bar("sweep", sweep, args.recording, workers=args.workers)
     print(
         json.dumps(
             {k: v for k, v in result.items() if k != "trials"} | {"trials": len(result["trials"])}
