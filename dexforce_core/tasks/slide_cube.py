@@ -1,7 +1,8 @@
 """slide_cube: the index finger presses on a cube and slides it along the table into a goal.
 
 The cube (a weighted block, 3.5 x 3.5 x 2 cm, 120 g) moves only through friction at the
-fingertip, so the finger must press: without normal force it slips over the top. The table's friction (0.4) resists.
+fingertip, so the finger must press: without normal force it slips over the top. The
+table's friction (0.4) resists.
 Success: the cube's centre ends within +-8 mm (along x) of the goal, 3 cm towards the
 palm from its start, still upright (tilt < 20 deg). Partial: it moved >= 1 cm towards
 the goal but missed it. Failure: otherwise.

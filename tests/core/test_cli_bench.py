@@ -50,7 +50,12 @@ def test_console_entry_lists_every_command():
 
 
 def test_bench_recording_quick_prints_json():
-    out = subprocess.run([sys.executable, "-m", "dexforce_core.cli", "bench", "recording", "--quick"],
-                         capture_output=True, text=True, timeout=300, check=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "dexforce_core.cli", "bench", "recording", "--quick"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["frames"] == 900 and result["seek_p95_ms"] > 0
