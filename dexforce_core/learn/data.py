@@ -35,7 +35,7 @@ def episode_from_recording(path: Path | str, images: bool = False) -> dict[str, 
 def _cached(path: str, size: int, mtime_ns: int, images: bool) -> dict[str, np.ndarray]:
     reader = RecordingReader(path)
     a = reader.arrays()
-    ep = {k: a[k] for k in ("t", "x_o", "f", "moment", "contact") if k in a}
+    ep: dict[str, np.ndarray] = {k: a[k] for k in ("t", "x_o", "f", "moment", "contact") if k in a}
     if "targets" in a:
         ep["targets"] = a["targets"]
     obj = primary_object(reader.meta.task)
@@ -48,7 +48,8 @@ def _cached(path: str, size: int, mtime_ns: int, images: bool) -> dict[str, np.n
             raise ConfigError(
                 f"{path} has no wrist images; replay it with images to train an rgb policy"
             )
-        ep["image"] = np.stack([reader.image_at(t) for t in a["t"]])
+        frames = [reader.image_at(t) for t in a["t"]]
+        ep["image"] = np.stack([f for f in frames if f is not None])
     reader.close()
     return ep
 
