@@ -5,9 +5,8 @@ lid open, the x_o replay lets the case slide and the lid fall shut)."""
 import mujoco
 import numpy as np
 import pytest
+from force_checks import demo_and_replays
 
-from dexforce_core.control import force_informed_targets
-from dexforce_core.pipeline import kinesthetic_demo, replay_targets
 from dexforce_core.tasks import TaskEnv
 
 
@@ -67,12 +66,5 @@ def test_seeded_reset_is_deterministic_and_steps(env):
 
 
 def test_demo_xf_replay_opens_and_xo_replay_does_not(env):
-    demo = kinesthetic_demo(env, seed=3)
-    assert demo.outcome.label == "success", demo.outcome.reason
-    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
-    assert 0.5 < np.linalg.norm(f, axis=-1).max() < 8.0  # a person's push, a few newtons
-    xf = replay_targets(env, demo.init, force_informed_targets(x_o, f, 0.0045))
-    assert xf.outcome.label == "success", xf.outcome.reason
-    assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
-    xo = replay_targets(env, demo.init, x_o)
+    demo, xf, xo = demo_and_replays(env, seed=3)
     assert xo.outcome.label != "success", xo.outcome.reason

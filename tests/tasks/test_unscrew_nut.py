@@ -3,9 +3,8 @@ criteria, and the paper's claim on one demo (x_f unscrews and grasps, x_o does n
 
 import numpy as np
 import pytest
+from force_checks import demo_and_replays
 
-from dexforce_core.control import force_informed_targets
-from dexforce_core.pipeline import kinesthetic_demo, replay_targets
 from dexforce_core.tasks import TaskEnv, get_task
 from dexforce_core.tasks.unscrew_nut import PITCH
 
@@ -64,12 +63,5 @@ def test_seeded_reset_steps_and_outcome_criteria(env):
 
 
 def test_demo_xf_replay_unscrews_and_grasps_and_xo_replay_does_not(env):
-    demo = kinesthetic_demo(env, seed=1)
-    assert demo.outcome.label == "success", demo.outcome.reason
-    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
-    assert 0.5 < np.linalg.norm(f, axis=-1).max() < 8.0  # a person's pinch, a few newtons
-    xf = replay_targets(env, demo.init, force_informed_targets(x_o, f, 0.0045))
-    assert xf.outcome.label == "success", xf.outcome.reason
-    assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
-    xo = replay_targets(env, demo.init, x_o)
+    demo, xf, xo = demo_and_replays(env, seed=1)
     assert xo.outcome.label != "success", xo.outcome.reason

@@ -1,0 +1,24 @@
+"""The check every task shares: a scripted demo succeeds with a person's forces, its
+force-informed replay succeeds within the torque limits, and its x_o replay is returned
+for the task's own assertion (the motion without the forces)."""
+
+import numpy as np
+
+from dexforce_core.control import force_informed_targets
+from dexforce_core.pipeline import Episode, kinesthetic_demo, replay_targets
+from dexforce_core.tasks import TaskEnv
+
+
+def demo_and_replays(
+    env: TaskEnv, seed: int, k_f: float = 0.0045
+) -> tuple[Episode, Episode, Episode]:
+    demo = kinesthetic_demo(env, seed=seed)
+    assert demo.outcome.label == "success", demo.outcome.reason
+    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
+    assert 0.5 < np.linalg.norm(f, axis=-1).max() < 8.0  # a person's press or pinch: a few newtons
+    assert demo.operator is not None and demo.operator.shape == x_o.shape
+    xf = replay_targets(env, demo.init, force_informed_targets(x_o, f, k_f))
+    assert xf.outcome.label == "success", xf.outcome.reason
+    assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
+    xo = replay_targets(env, demo.init, x_o)
+    return demo, xf, xo
