@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+from pathlib import Path
 
 BENCHES = {
     "sim": "dexforce_core.bench.sim",
@@ -23,6 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--n", type=int, help="bench tasks: demos per task (default 30)")
     p.add_argument("--n-sweep", type=int, help="bench tasks: demos swept per task (default 5)")
+    p.add_argument("--plot", type=Path, help="bench tasks: also draw the k_f ranges to this PNG")
     p.set_defaults(func=_run)
 
 
@@ -38,5 +40,9 @@ def _run(args: argparse.Namespace) -> int:
             }
         )
     result = module.run(**kwargs)
+    if args.name == "tasks" and args.plot:
+        from dexforce_core.report import kf_ranges
+
+        kf_ranges(result, args.plot)
     print(json.dumps(result))
     return 0
