@@ -15,16 +15,21 @@ suite can provide it (`dexforce_core.tasks` + the operator model):
 - `reset(task, seed)`: build or reset the scene for `task`, initial configuration from
   `seed`; afterwards `model`, `data`, `fingers`, `joint_names`, `control_dt` describe it.
   Raise ConfigError/NotFoundError for unknown tasks or bad seeds.
-- `set_operator_points(points)`: (n_fingers, 3) m, world: where the simulated
-  operator's hand points should go (what the UI's drag handles send).
+- `set_operator_goals(goals)`, `operator_goals`: the fingertip goals, (n_fingers, 3) m,
+  world: where each active fingertip should go (the UI's drag handles; the script's
+  while it runs). Not the operator's grip points, which `frame()` has on `operator`.
 - `step()`: advance the sim by `control_dt` s (controller + operator + physics);
   raise SimulationDivergedError when it diverges.
 - `frame()`: the current state as a recording `Frame` (sensed x_o, f, moments, joints,
-  operator points, object poses).
+  operator grip points for `/operator`, object poses).
 - `meta()`: the `RecordingMeta` of a kinesthetic recording of the current scene
   (task, seed, stage "kinesthetic", fingers, rates, gains); `scene_xml()`: the MJCF.
-- optional `request_script()`: make the task's scripted operator drive the operator
-  points from the next step (`LiveSession.run_script`); `set_operator_points` ends it.
+- `outcome()`: the task's judgement of the current state (`Outcome`: label, reason);
+  a recording is labelled with it when it ends, unless the caller gives a label (or
+  the simulation failed: "failure").
+- optional `start_script()` and `script_running`: the task's scripted operator drives
+  the fingertip goals from now on (`LiveSession.run_script`), until its script ends or
+  `set_operator_goals` takes over.
 `server.live_task.TaskLiveAdapter` implements it for the task suite.
 Until an adapter factory is given to the session, every command raises
 `LiveUnavailableError` (REST: 409).
@@ -41,15 +46,18 @@ from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import mujoco
 import numpy as np
 
 from dexforce_core.errors import ConfigError, DexForceError
-from dexforce_core.recording import Frame, RecordingMeta, RecordingWriter
-from dexforce_core.validate import finite_array
+from dexforce_core.recording import OUTCOMES, Frame, RecordingMeta, RecordingWriter
+from dexforce_core.validate import choice, finite_array
 from server.paths import check_name, recording_path
+
+if TYPE_CHECKING:  # the task suite stays out of the session's imports
+    from dexforce_core.tasks import Outcome
 
 log = logging.getLogger(__name__)
 
@@ -75,18 +83,35 @@ class LiveAdapter(Protocol):
     def joint_names(self) -> tuple[str, ...]: ...
     @property
     def control_dt(self) -> float: ...
+    @property
+    def operator_goals(self) -> np.ndarray: ...
 
     def reset(self, task: str, seed: int) -> None: ...
-    def set_operator_points(self, points: np.ndarray) -> None: ...
+    def set_operator_goals(self, goals: np.ndarray) -> None: ...
     def step(self) -> None: ...
     def frame(self) -> Frame: ...
     def meta(self) -> RecordingMeta: ...
     def scene_xml(self) -> str | None: ...
+    def outcome(self) -> Outcome: ...
+
+
+@dataclass(frozen=True)
+class LiveRecording:
+    """A finished kinesthetic recording: where it is and the outcome written into it.
+
+    `label` is one of OUTCOMES; `reason` says who judged it and why."""
+
+    path: Path
+    label: str
+    reason: str
 
 
 @dataclass(frozen=True)
 class LiveSnapshot:
-    """What readers see; arrays are copies. `model` is shared and must not be modified."""
+    """What readers see; arrays are copies. `model` is shared and must not be modified.
+
+    `operator_goals`: finger -> fingertip goal (3,) m, world (`frame.operator` holds the
+    grip points instead); `last_recording`: the recording that ended last, if any."""
 
     version: int = 0
     available: bool = False
@@ -97,8 +122,11 @@ class LiveSnapshot:
     playing: bool = False
     recording_id: str | None = None
     frames_recorded: int = 0
+    script_running: bool = False
     qpos: np.ndarray | None = None
     frame: Frame | None = None
+    operator_goals: dict[str, np.ndarray] | None = None
+    last_recording: LiveRecording | None = None
     model: mujoco.MjModel | None = field(default=None, repr=False)
     error: str | None = None
 
@@ -128,6 +156,7 @@ class LiveSession:
         self._next_record_t = 0.0
         self._error: str | None = None
         self._meta: RecordingMeta | None = None
+        self._last_recording: LiveRecording | None = None
 
     @property
     def available(self) -> bool:
@@ -166,19 +195,26 @@ class LiveSession:
             raise ConfigError(f"n must be an integer in [1, 1000], got {n!r}")
         return self._call(self._do_step, n)
 
-    def set_operator_points(self, points: dict[str, Any]) -> LiveSnapshot:
-        """Operator hand points by finger name, each (3,) m world; every active finger."""
-        return self._call(self._do_operator, points)
+    def set_operator_goals(self, goals: dict[str, Any]) -> LiveSnapshot:
+        """Fingertip goals by finger name, each (3,) m world, for every active finger.
+
+        Ends a running script. Raises ConfigError for missing/extra fingers or bad values."""
+        return self._call(self._do_operator, goals)
 
     def run_script(self) -> LiveSnapshot:
-        """Let the task's scripted operator drive the fingers, and play."""
+        """Let the task's scripted operator drive the fingertip goals from now, and play.
+
+        Raises ConfigError when the adapter has no scripted operator."""
         return self._call(self._do_run_script)
 
     def start_recording(self) -> LiveSnapshot:
         return self._call(self._do_start_recording)
 
-    def stop_recording(self, success: str | None = None) -> Path:
-        """Finish the recording; returns its path."""
+    def stop_recording(self, success: str | None = None) -> LiveRecording:
+        """Finish the recording, labelled `success` (one of OUTCOMES) if given, else with
+        the outcome the task judges now. Raises ConfigError (not recording, bad label)."""
+        if success is not None:
+            choice("success label", success, OUTCOMES)  # a bad label keeps the recording open
         return self._call(self._do_stop_recording, success)
 
     # -- readers (any thread) ----------------------------------------------------------
@@ -212,7 +248,7 @@ class LiveSession:
                     self._tick()
         finally:
             if self._writer is not None:
-                self._finish_recording(None)
+                self._finish_recording()
 
     def _serve_command(self) -> bool:
         """Run the next command if one comes before the next tick is due; False on stop."""
@@ -247,7 +283,7 @@ class LiveSession:
             self._playing = False
             self._error = f"{type(exc).__name__}: {exc}"
             if self._writer is not None:
-                self._finish_recording("failure")
+                self._finish_recording(("failure", f"live simulation stopped: {self._error}"))
         self._next_tick += adapter.control_dt
         lag = time.perf_counter() - self._next_tick
         if lag > MAX_LAG_S:
@@ -278,10 +314,13 @@ class LiveSession:
             playing=self._playing,
             recording_id=None if self._writer is None else self._writer.path.stem,
             frames_recorded=0 if self._writer is None else self._writer.n_frames,
+            script_running=a is not None and bool(getattr(a, "script_running", False)),
             qpos=None if a is None else a.data.qpos.copy(),
             frame=None if a is None else a.frame(),
+            operator_goals=None if a is None else _goals_by_finger(a),
             model=None if a is None else a.model,
             error=self._error,
+            last_recording=self._last_recording,
         )
         with self._cond:
             self._snapshot = snap
@@ -295,7 +334,7 @@ class LiveSession:
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
             raise ConfigError(f"seed must be an integer in [0, 2**31), got {seed!r}")
         if self._writer is not None:
-            self._finish_recording(None)
+            self._finish_recording()
         if self._adapter is None and self._factory is not None:
             self._adapter = self._factory()
         adapter = self._require_adapter()
@@ -318,24 +357,25 @@ class LiveSession:
             self._advance(adapter)
         return self._publish()
 
-    def _do_operator(self, points: dict[str, Any]) -> LiveSnapshot:
+    def _do_operator(self, goals: dict[str, Any]) -> LiveSnapshot:
         adapter = self._require_adapter()
-        if not isinstance(points, dict) or set(points) != set(adapter.fingers):
+        fingers = adapter.fingers
+        if not isinstance(goals, dict) or set(goals) != set(fingers):
             raise ConfigError(
-                f"operator points are needed for exactly the fingers {', '.join(adapter.fingers)}"
+                f"fingertip goals are needed for exactly the fingers {', '.join(fingers)}"
             )
         stacked = finite_array(
-            "operator points (m)", [points[f] for f in adapter.fingers], (len(adapter.fingers), 3)
+            "fingertip goals (m)", [goals[f] for f in fingers], (len(fingers), 3)
         )
-        adapter.set_operator_points(stacked)
+        adapter.set_operator_goals(stacked)
         return self._publish()
 
     def _do_run_script(self) -> LiveSnapshot:
         adapter = self._require_adapter()
-        request = getattr(adapter, "request_script", None)
-        if request is None:
+        start = getattr(adapter, "start_script", None)
+        if start is None:
             raise ConfigError("this live simulation has no scripted operator")
-        request()
+        start()
         return self._do_play(True)
 
     def _do_start_recording(self) -> LiveSnapshot:
@@ -354,19 +394,35 @@ class LiveSession:
         self._next_record_t = float(adapter.data.time) + 1.0 / self.rate_hz
         return self._publish()
 
-    def _do_stop_recording(self, success: str | None) -> Path:
+    def _do_stop_recording(self, success: str | None) -> LiveRecording:
         if self._writer is None:
             raise ConfigError("not recording")
-        path = self._finish_recording(success)
+        recording = self._finish_recording(self._judge(success))
         self._publish()
-        return path
+        return recording
 
-    def _finish_recording(self, success: str | None) -> Path:
+    def _judge(self, success: str | None) -> tuple[str, str]:
+        """(label, reason) of a recording ending now: `success` if given, else the task's."""
+        judged = self._require_adapter().outcome()
+        if success is None:
+            return judged.label, judged.reason
+        return success, f"set by hand (the task judged {judged.label}: {judged.reason})"
+
+    def _finish_recording(self, outcome: tuple[str, str] | None = None) -> LiveRecording:
+        """Close the recording labelled `outcome` (label, reason), else as the task judges."""
         writer, self._writer = self._writer, None
         if writer is None:
             raise ConfigError("not recording")
         try:
-            return writer.finish(success=success)
+            outcome = outcome or self._judge(None)
+            path = writer.finish(success=outcome[0], reason=outcome[1])
         except BaseException:
             writer.abort(keep=True)  # leave the partial for salvage
             raise
+        self._last_recording = LiveRecording(path, *outcome)
+        return self._last_recording
+
+
+def _goals_by_finger(adapter: LiveAdapter) -> dict[str, np.ndarray]:
+    goals = np.array(adapter.operator_goals, dtype=np.float64)  # a copy for the readers
+    return dict(zip(adapter.fingers, goals, strict=True))

@@ -1,28 +1,29 @@
 """`TaskLiveAdapter`: the `LiveAdapter` that runs a task with the simulated kinesthetic operator.
 
 The live session (`server.live.LiveSession`) owns the thread; this adapter is what that
-thread drives. `reset(task, seed)` builds (or reuses) the task's `TaskEnv`, samples the
-seed's initial configuration and hands the used fingers to a `KinestheticOperator`
-whose fingertip goals start at the resting tips. `set_operator_points(points)` sets
-those goals: points are where each active fingertip should go, (n_fingers, 3) m,
-world -- the drag handles of the UI sit on them. The operator's grip springs pull the
-fingers there each physics step; `frame()` records the operator's hand points (grip
-positions), as Stage-1 demos do.
+thread drives, and only that thread may call it. `reset(task, seed)` builds (or reuses)
+the task's `TaskEnv`, samples the seed's initial configuration and hands the used
+fingers to a `KinestheticOperator` whose fingertip goals start at the resting tips.
+
+Two kinds of point, never to be confused (both (n_fingers, 3) m, world):
+- fingertip goals: where each active fingertip should go. `set_operator_goals` sets
+  them, `operator_goals` reads them; the UI's drag handles sit on them.
+- grip (hand) points: where the operator holds each finger to bring its tip to the
+  goal, `goal + (p_att - x_tip)`. `frame()` records them on `/operator`, as Stage-1
+  demos do; they are never actions.
 
 A tick (`step`) is half a 30 Hz frame (`control_dt` = 1/60 s), so the UI gets about 60
 snapshots per second while recordings stay at 30 Hz (the session samples them by sim
 time).
 
-`request_script()` (any thread) asks the session thread to run the task's scripted
-operator from the current fingertips at its next tick: the goals then follow
-`Task.script` per physics step, exactly like `kinesthetic_demo`, until the script ends
-or the goals are set by hand. This is a side door until `LiveSession` has a command
-for it; it only sets a flag, the sim is still touched by the session thread alone.
+`start_script()` (`LiveSession.run_script`) runs the task's scripted operator from the
+current fingertips: the goals then follow `Task.script` per physics step, exactly like
+`kinesthetic_demo`, until the script ends or `set_operator_goals` takes over.
+`outcome()` is the task's judgement of the current state.
 """
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 
 import mujoco
@@ -34,16 +35,13 @@ from dexforce_core.hand import JOINT_NAMES
 from dexforce_core.operator import KinestheticOperator
 from dexforce_core.pipeline import smooth_path
 from dexforce_core.recording import Frame, RecordingMeta
-from dexforce_core.tasks import FRAME_HZ, TaskEnv, get_task
+from dexforce_core.tasks import FRAME_HZ, Outcome, TaskEnv, get_task
 
 TICKS_PER_FRAME = 2
 
 
 class TaskLiveAdapter:
-    """Runs one task at a time for the live session; see the module docstring.
-
-    Only `request_script` and `script_running` may be used outside the session thread.
-    """
+    """Runs one task at a time for the live session; only its thread may call this."""
 
     joint_names: tuple[str, ...] = JOINT_NAMES
 
@@ -56,8 +54,6 @@ class TaskLiveAdapter:
         self._script: Callable[[float], np.ndarray] | None = None
         self._script_end = 0.0
         self._script_t0 = 0.0
-        self._script_wanted = threading.Event()
-        self._script_running = False
 
     # -- the LiveAdapter protocol (session thread) -------------------------------------
 
@@ -78,6 +74,15 @@ class TaskLiveAdapter:
         env = self._require()
         return env.frame_dt / TICKS_PER_FRAME
 
+    @property
+    def operator_goals(self) -> np.ndarray:
+        """Fingertip goals (n_fingers, 3) m, world; the script's while it runs."""
+        return self._require_operator().goal.copy()
+
+    @property
+    def script_running(self) -> bool:
+        return self._script is not None
+
     def reset(self, task: str, seed: int) -> None:
         """Load `task` at the initial configuration of `seed`; the operator holds the tips.
 
@@ -89,28 +94,34 @@ class TaskLiveAdapter:
         env.reset(seed=seed)
         self._env, self._seed = env, seed
         self._op = env.use_operator()
-        self._stop_script()
-        self._script_wanted.clear()
+        self._script = None
 
-    def set_operator_points(self, points: np.ndarray) -> None:
-        """Fingertip goals (n_fingers, 3) m, world; takes over from a running script."""
-        self._require_operator().set_goal(points)
-        self._stop_script()
-        self._script_wanted.clear()
+    def set_operator_goals(self, goals: np.ndarray) -> None:
+        """Fingertip goals (n_fingers, 3) m, world (not grip points); ends a running script.
+
+        Raises ConfigError for a wrong shape or non-finite values."""
+        self._require_operator().set_goal(goals)
+        self._script = None
+
+    def start_script(self) -> None:
+        """Let the task's scripted operator drive the goals from the current fingertips."""
+        env = self._require()
+        rng = np.random.default_rng([self._seed, 1])  # the seeded variation collect uses
+        waypoints = env.task.script(env.init, env.tips(), rng)
+        self._script = smooth_path(waypoints)
+        self._script_end = float(waypoints[-1].t)
+        self._script_t0 = float(env.data.time)
 
     def step(self) -> None:
         """Advance half a frame: operator springs + physics every physics step."""
         env, op = self._require(), self._require_operator()
-        if self._script_wanted.is_set():
-            self._script_wanted.clear()
-            self._start_script(env)
         steps = env.steps_per_frame // TICKS_PER_FRAME
         for _ in range(steps):
             if self._script is not None:
                 t = env.data.time - self._script_t0
                 op.set_goal(self._script(t))
                 if t > self._script_end:
-                    self._stop_script()
+                    self._script = None
             op.apply(env.data)
             env.sim.step(1)
 
@@ -128,7 +139,7 @@ class TaskLiveAdapter:
             q=s["q"],
             qd=s["qd"],
             tau=s["tau"],
-            operator=op.hand_points(env.data),
+            operator=op.hand_points(env.data),  # grip points, not the goals
             objects=env.object_poses(),
             links={n: (pos[i], quat[i]) for i, n in enumerate(names)},
         )
@@ -150,29 +161,11 @@ class TaskLiveAdapter:
     def scene_xml(self) -> str | None:
         return self._require().scene_xml
 
-    # -- any thread --------------------------------------------------------------------
+    def outcome(self) -> Outcome:
+        """The task's judgement of the current state (label, reason)."""
+        return self._require().outcome()
 
-    def request_script(self) -> None:
-        """Run the task's scripted operator from the next tick (the session must be playing)."""
-        self._script_wanted.set()
-
-    @property
-    def script_running(self) -> bool:
-        return self._script_running or self._script_wanted.is_set()
-
-    # -- internals (session thread) ----------------------------------------------------
-
-    def _start_script(self, env: TaskEnv) -> None:
-        rng = np.random.default_rng([self._seed, 1])  # the seeded variation collect uses
-        waypoints = env.task.script(env.init, env.tips(), rng)
-        self._script = smooth_path(waypoints)
-        self._script_end = float(waypoints[-1].t)
-        self._script_t0 = float(env.data.time)
-        self._script_running = True
-
-    def _stop_script(self) -> None:
-        self._script = None
-        self._script_running = False
+    # -- internals ---------------------------------------------------------------------
 
     def _require(self) -> TaskEnv:
         if self._env is None:

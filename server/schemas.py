@@ -70,6 +70,7 @@ class RecordingOut(BaseModel):
     id: str
     stage: str
     label: str = Field(description="success, partial, failure or unlabelled")
+    outcome_reason: str | None = Field(None, description="why the label was given")
     seed: int
     source_id: str | None
     k_f: float | None
@@ -87,6 +88,7 @@ class RecordingOut(BaseModel):
             id=info.id,
             stage=m.stage,
             label=info.label,
+            outcome_reason=m.outcome_reason,
             seed=m.seed,
             source_id=m.source_id,
             k_f=m.k_f,
@@ -204,8 +206,12 @@ class LiveStateOut(BaseModel):
     playing: bool
     recording_id: str | None
     frames_recorded: int
+    script_running: bool = False
     x_o: list[list[float]] | None = Field(None, description="(n, 3) m, world")
     f: list[list[float]] | None = Field(None, description="(n, 3) N, world")
+    operator_goals: dict[str, list[float]] | None = Field(
+        None, description="finger name -> fingertip goal (x, y, z) m, world"
+    )
     error: str | None
 
 
@@ -226,7 +232,9 @@ Point = tuple[
 
 
 class OperatorIn(_In):
-    points: dict[str, Point] = Field(description="finger name -> (x, y, z) m, world", max_length=8)
+    points: dict[str, Point] = Field(
+        description="finger name -> fingertip goal (x, y, z) m, world", max_length=8
+    )
 
 
 class StopRecordingIn(_In):

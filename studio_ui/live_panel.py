@@ -1,12 +1,15 @@
-"""Live teaching: pick a task and seed, reset, drag the operator's hand, record, run the script.
+"""Live teaching: pick a task and seed, reset, drag the fingertip goals, record, run the script.
 
-Every sim command goes through the server's `LiveSession` (its thread owns the MjData).
-One transform gizmo per active finger sits on that finger's operator goal: dragging it
-moves the goal (`LiveSession.set_operator_points`), the grip spring pulls the finger
-after it, and the live force arrows and targets follow. Drag events only record the
-newest goal (on the event loop, in order); the frame thread sends it once per frame
+Every sim command goes through the server's `LiveSession` (its thread owns the MjData),
+the same commands the REST routes use. One transform gizmo per active finger sits on
+that finger's fingertip goal: dragging it moves the goal
+(`LiveSession.set_operator_goals`), the operator's grip spring pulls the finger after
+it, and the live force arrows and targets follow. Drag events only record the newest
+goal (on the event loop, in order); the frame thread sends it once per frame
 (`flush_goals`), so a fast drag never queues stale goals. While the scripted operator
-runs, or right after a reset, the gizmos follow the fingertips.
+runs (`LiveSession.run_script`), or right after a reset, the gizmos follow the session's
+goals (`LiveSnapshot.operator_goals`). The status line names the last recording and
+the outcome it was labelled with.
 """
 
 from __future__ import annotations
@@ -21,7 +24,6 @@ import viser
 from dexforce_core.errors import DexForceError
 from dexforce_core.tasks import task_names
 from server.live import LiveSession, LiveSnapshot
-from server.live_task import TaskLiveAdapter
 
 log = logging.getLogger(__name__)
 
@@ -30,17 +32,20 @@ LIVE_BUFFER = 1200  # snapshots kept for the rolling chart (~20 s at 60 per s)
 
 
 class LivePanel:
-    """Live-teaching controls and the drag gizmos; see the module docstring."""
+    """Live-teaching controls and the drag gizmos; see the module docstring.
+
+    `adapter` is not used (the panel reaches the sim only through `live`); it stays until
+    `Studio` stops passing it."""
 
     def __init__(
         self,
         server: viser.ViserServer,
         live: LiveSession,
-        adapter: TaskLiveAdapter | None,
+        adapter: object | None,
         on_activate: Callable[[], None],
         on_recorded: Callable[[str, str], None],
     ) -> None:
-        self.server, self.live, self.adapter = server, live, adapter
+        self.server, self.live = server, live
         self._on_activate, self._on_recorded = on_activate, on_recorded
         gui = server.gui
         tasks = task_names() or ("none",)
@@ -51,7 +56,7 @@ class LivePanel:
         self.record_buttons = gui.add_button_group("Recording", ("● record", "■ stop"))
         self.script_button = gui.add_button("Run scripted operator", icon=viser.Icon.HAND_MOVE)
         self.status = gui.add_markdown("Not started: pick a task and seed, then Reset.")
-        gui.add_markdown("Drag the gizmo on a fingertip to move it; the finger follows.")
+        gui.add_markdown("Drag a fingertip's gizmo to move its goal; the finger follows.")
         self.gizmos: dict[str, viser.TransformControlsHandle] = {}
         self._goals: dict[str, np.ndarray] = {}
         self._pending = False
@@ -70,23 +75,20 @@ class LivePanel:
         task = task or str(self.task.value)
         seed = int(self.seed.value if seed is None else seed)
         snap = self.live.reset(task, seed)
-        tips = () if snap.frame is None else snap.frame.x_o
+        goals = snap.operator_goals or {}
         with self._lock:
-            self._goals = {f: tips[k].copy() for k, f in enumerate(snap.fingers)}
+            self._goals = {f: g.copy() for f, g in goals.items()}
             self._pending, self._follow = False, True
             self.history.clear()
         self._on_activate()
         return snap
 
     def run_script(self) -> None:
-        if self.adapter is None:
-            raise DexForceError("the live simulation has no scripted operator")
         if self.live.snapshot().task is None:
             self.reset()
         with self._lock:
             self._pending, self._follow = False, True
-        self.adapter.request_script()
-        self.live.play()
+        self.live.run_script()
         self._on_activate()
 
     def start_recording(self) -> None:
@@ -97,8 +99,10 @@ class LivePanel:
         self._on_activate()
 
     def stop_recording(self) -> None:
-        path = self.live.stop_recording()
+        """Finish the recording, labelled with the outcome the task judges now."""
+        path = self.live.stop_recording().path
         self._on_recorded(path.parent.name, path.stem)
+        self._on_activate()  # redraw the status line even while paused
 
     # -- drawn by the frame thread -----------------------------------------------------
 
@@ -110,36 +114,39 @@ class LivePanel:
             goals = {f: g.tolist() for f, g in self._goals.items()}
             self._pending = False
         try:
-            self.live.set_operator_points(goals)
+            self.live.set_operator_goals(goals)
         except DexForceError as exc:
             log.warning("operator goals not applied: %s", exc)
 
     def show(self, snap: LiveSnapshot) -> None:
         """Place the gizmos and remember the forces (inside the frame's atomic block)."""
         self._use_fingers(snap.fingers)
-        frame = snap.frame
-        if frame is None:
+        frame, goals = snap.frame, snap.operator_goals
+        if frame is None or goals is None:
             return
         self.history.append((snap.sim_time, np.linalg.norm(frame.f, axis=-1), frame.contact.copy()))
         del self.history[:-LIVE_BUFFER]
-        follow = self._follow or (self.adapter is not None and self.adapter.script_running)
-        for k, f in enumerate(snap.fingers):
+        follow = self._follow or snap.script_running
+        for f in snap.fingers:
             gizmo = self.gizmos[f]
             gizmo.visible = True
             if follow and f not in self._dragging:
-                gizmo.position = frame.x_o[k]
+                gizmo.position = goals[f]
                 with self._lock:
-                    self._goals[f] = frame.x_o[k].copy()
+                    self._goals[f] = goals[f].copy()
 
     def status_text(self, snap: LiveSnapshot) -> str:
         if snap.error:
             return f"⚠ stopped: {snap.error}"
         state = "running" if snap.playing else "paused"
         parts = [f"{snap.task} seed {snap.seed}", state]
-        if self.adapter is not None and self.adapter.script_running:
+        if snap.script_running:
             parts.append("scripted operator")
+        last = snap.last_recording
         if snap.recording_id:
             parts.append(f"● recording {snap.recording_id} ({snap.frames_recorded} frames)")
+        elif last is not None:
+            parts.append(f"recorded {last.path.stem}: {last.label} ({last.reason})")
         return " · ".join(parts)
 
     def hide(self) -> None:

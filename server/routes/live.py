@@ -19,7 +19,7 @@ router = APIRouter(prefix="/live", tags=["live"])
 
 
 def _state(snap: LiveSnapshot) -> LiveStateOut:
-    frame = snap.frame
+    frame, goals = snap.frame, snap.operator_goals
     return LiveStateOut(
         available=snap.available,
         task=snap.task,
@@ -29,8 +29,10 @@ def _state(snap: LiveSnapshot) -> LiveStateOut:
         playing=snap.playing,
         recording_id=snap.recording_id,
         frames_recorded=snap.frames_recorded,
+        script_running=snap.script_running,
         x_o=None if frame is None else frame.x_o.tolist(),
         f=None if frame is None else frame.f.tolist(),
+        operator_goals=None if goals is None else {k: g.tolist() for k, g in goals.items()},
         error=snap.error,
     )
 
@@ -63,8 +65,10 @@ def live_step(body: LiveStepIn, live: LiveDep) -> LiveStateOut:
 
 @router.put("/operator", response_model=LiveStateOut)
 def live_operator(body: OperatorIn, live: LiveDep) -> LiveStateOut:
-    """Where the simulated operator's hand points go (m, world), per active finger."""
-    return _state(live.set_operator_points({k: list(v) for k, v in body.points.items()}))
+    """Set the fingertip goals (m, world) of every active finger; ends a running script.
+
+    `points` are where the fingertips should go, not the operator's grip points."""
+    return _state(live.set_operator_goals({k: list(v) for k, v in body.points.items()}))
 
 
 @router.post("/script", response_model=LiveStateOut)
@@ -80,6 +84,9 @@ def live_record_start(live: LiveDep) -> LiveStateOut:
 
 @router.post("/recording/stop", response_model=RecordingOut)
 def live_record_stop(body: StopRecordingIn, live: LiveDep, store: StoreDep) -> RecordingOut:
-    """Finish the kinesthetic recording; returns the stored recording."""
-    path = live.stop_recording(body.success)
+    """Finish the kinesthetic recording; returns the stored recording.
+
+    Its `label` is `success` if given, else the outcome the task judges now;
+    `outcome_reason` says why."""
+    path = live.stop_recording(body.success).path
     return RecordingOut.from_info(store.info(path.parent.name, path.stem))

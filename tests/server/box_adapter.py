@@ -1,7 +1,8 @@
 """A real, tiny `LiveAdapter` for the live-session tests: a box on a plane in MuJoCo.
 
-The "operator point" pulls the box with a spring (xfrc_applied), the way the task
+The fingertip goal pulls the box with a spring (xfrc_applied), the way the task
 adapter's operator pulls a finger; the box stands in for the one active fingertip.
+The task ("box") succeeds once the box has moved 3 cm from where the reset put it.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import numpy as np
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.recording import Frame, RecordingMeta
+from dexforce_core.tasks import Outcome
 
 XML = """
 <mujoco>
@@ -25,6 +27,7 @@ XML = """
 </mujoco>
 """
 STIFFNESS = 20.0  # N/m
+MOVED_M = 0.03  # how far the box must move for a success
 
 
 class BoxAdapter:
@@ -38,6 +41,7 @@ class BoxAdapter:
         self._target: np.ndarray | None = None
         self._task, self._seed = "box", 0
         self._body = self.model.body("box").id
+        self._start = np.zeros(3)
 
     def reset(self, task: str, seed: int) -> None:
         if task != "box":
@@ -47,9 +51,14 @@ class BoxAdapter:
         self.data.qpos[:2] = np.random.default_rng(seed).uniform(-0.1, 0.1, 2)
         mujoco.mj_forward(self.model, self.data)
         self._target = None
+        self._start = self.data.xpos[self._body].copy()
 
-    def set_operator_points(self, points: np.ndarray) -> None:
-        self._target = np.array(points[0], dtype=float)
+    @property
+    def operator_goals(self) -> np.ndarray:
+        return (self.data.xpos[self._body] if self._target is None else self._target)[None]
+
+    def set_operator_goals(self, goals: np.ndarray) -> None:
+        self._target = np.array(goals[0], dtype=float)
 
     def step(self) -> None:
         for _ in range(round(self.control_dt / self.model.opt.timestep)):
@@ -83,3 +92,8 @@ class BoxAdapter:
 
     def scene_xml(self) -> str:
         return XML
+
+    def outcome(self) -> Outcome:
+        moved = float(np.linalg.norm(self.data.xpos[self._body] - self._start))
+        label = "success" if moved >= MOVED_M else "failure"
+        return Outcome(label, f"box moved {moved * 1000:.0f} mm")

@@ -37,16 +37,18 @@ def test_reset_step_and_snapshots(session: LiveSession) -> None:
         session.step(0)
 
 
-def test_operator_points_move_the_box(session: LiveSession) -> None:
+def test_operator_goals_move_the_box_and_show_in_snapshots(session: LiveSession) -> None:
     start = session.reset("box", 0).frame.x_o[0]
     goal = start + [0.1, 0.0, 0.0]
-    session.set_operator_points({"ff": goal.tolist()})
-    end = session.step(100).frame.x_o[0]  # 2 s
-    assert end[0] - start[0] > 0.03
+    snap = session.set_operator_goals({"ff": goal.tolist()})
+    np.testing.assert_array_equal(snap.operator_goals["ff"], goal)
+    end = session.step(100)  # 2 s
+    assert end.frame.x_o[0, 0] - start[0] > 0.03
+    np.testing.assert_array_equal(end.operator_goals["ff"], goal)  # the goal, not the tip
     with pytest.raises(ConfigError):
-        session.set_operator_points({"ff": [0, float("nan"), 0]})
+        session.set_operator_goals({"ff": [0, float("nan"), 0]})
     with pytest.raises(ConfigError, match="exactly the fingers ff"):
-        session.set_operator_points({"th": [0, 0, 0]})
+        session.set_operator_goals({"th": [0, 0, 0]})
 
 
 def test_play_runs_in_real_time_and_pause_stops(session: LiveSession) -> None:
@@ -84,19 +86,41 @@ def test_readers_wait_for_new_snapshots_from_other_threads(session: LiveSession)
 
 def test_kinesthetic_recording_round_trip(session: LiveSession, data_dir: Path) -> None:
     session.reset("box", 1)
-    session.set_operator_points({"ff": [0.2, 0.0, 0.05]})
+    session.set_operator_goals({"ff": [0.2, 0.0, 0.05]})
     snap = session.start_recording()
     assert snap.recording_id is not None
     session.step(50)  # 1 s of sim time, recorded at 30 Hz
-    path = session.stop_recording(success="success")
+    with pytest.raises(ConfigError, match="success, partial, failure"):
+        session.stop_recording(success="great")
+    assert session.snapshot().recording_id == snap.recording_id  # still recording
+    done = session.stop_recording(success="partial")
+    path = done.path
     assert path == data_dir / "box" / f"{snap.recording_id}.mcap"
+    assert done.label == "partial" and "the task judged success" in done.reason
     with RecordingReader(path, validate=True) as rec:
-        assert rec.meta.stage == "kinesthetic" and rec.meta.success == "success"
+        assert rec.meta.stage == "kinesthetic" and rec.meta.success == "partial"
+        assert rec.meta.outcome_reason == done.reason
         assert abs(len(rec.times) - 31) <= 1 and rec.times[-1] == pytest.approx(1.0, abs=0.021)
         assert np.all(np.diff(rec.times) > 0.02 - 1e-9)
         assert "operator" in rec.arrays()
     with pytest.raises(ConfigError, match="not recording"):
         session.stop_recording()
+
+
+def test_recordings_are_labelled_with_the_tasks_outcome(session: LiveSession) -> None:
+    session.reset("box", 0)
+    session.start_recording()
+    session.step(5)
+    still = session.stop_recording()  # the box has not moved
+    assert (still.label, still.reason) == ("failure", "box moved 0 mm")
+    assert session.snapshot().last_recording == still
+    session.set_operator_goals({"ff": [0.3, 0.0, 0.05]})
+    session.start_recording()
+    session.step(100)
+    ended = session.reset("box", 0).last_recording  # a reset ends (and judges) it too
+    assert ended is not None and ended.label == "success"
+    with RecordingReader(ended.path) as rec:
+        assert rec.meta.success == "success" and rec.meta.outcome_reason == ended.reason
 
 
 def test_without_an_adapter_every_command_is_unavailable(data_dir: Path) -> None:
@@ -121,6 +145,9 @@ def test_live_routes(client_factory) -> None:
     assert state["sim_time"] == pytest.approx(0.5) and abs(state["frames_recorded"] - 16) <= 1
     stored = client.post("/api/live/recording/stop", json={}).json()
     assert stored["id"] == rec and stored["task"] == "box" and stored["stage"] == "kinesthetic"
+    assert stored["label"] in ("success", "failure") and stored["outcome_reason"].startswith("box")
+    state = client.get("/api/live").json()
+    assert state["operator_goals"] == {"ff": [0.1, 0, 0.05]} and state["script_running"] is False
     assert client.post("/api/live/play").json()["playing"] is True
     assert client.post("/api/live/pause").json()["playing"] is False
 
@@ -142,10 +169,12 @@ def test_the_task_adapter_drives_a_real_task(data_dir: Path) -> None:
         assert snap.fingers == ("ff",) and snap.frame is not None
         session.start_recording()
         session.step(4)
-        path = session.stop_recording()
-        with RecordingReader(path, validate=True) as rec:
+        done = session.stop_recording()
+        assert done.label == "failure" and "cube moved" in done.reason  # untouched
+        with RecordingReader(done.path, validate=True) as rec:
             assert rec.meta.task == "slide_cube" and len(rec.times) >= 2
-        assert session.run_script().playing is True
+        scripted = session.run_script()
+        assert scripted.playing is True and scripted.script_running is True
         session.pause()
     finally:
         session.stop()

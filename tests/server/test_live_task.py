@@ -25,25 +25,52 @@ def test_commands_before_a_reset_say_what_to_do():
         fresh.reset("no_such_task", 0)
 
 
-def test_goals_pull_the_fingertip(adapter):
+def test_goals_pull_the_fingertip_and_the_grip_points_are_recorded(adapter):
     adapter.reset("slide_cube", 0)
     tip0 = adapter.frame().x_o[0].copy()
-    adapter.set_operator_points(tip0[None] + [0.0, 0.0, 0.02])
+    np.testing.assert_allclose(adapter.operator_goals, tip0[None])  # a reset holds the tips
+    goal = tip0[None] + [0.0, 0.0, 0.02]
+    adapter.set_operator_goals(goal)
     for _ in range(30):  # 0.5 s
         adapter.step()
-    assert adapter.frame().x_o[0, 2] > tip0[2] + 0.015
+    frame = adapter.frame()
+    assert frame.x_o[0, 2] > tip0[2] + 0.015
     assert adapter.data.time == pytest.approx(30 * adapter.control_dt)
+    np.testing.assert_array_equal(adapter.operator_goals, goal)
+    grip_offset = frame.operator - goal  # /operator holds the grip, p_att - x_tip from the goal
+    assert 0.003 < np.linalg.norm(grip_offset) < 0.03
 
 
 def test_scripted_operator_succeeds_like_the_offline_demo(adapter):
     adapter.reset("slide_cube", 0)
-    adapter.request_script()
+    adapter.start_script()
     assert adapter.script_running
     steps = int(round(5.5 / adapter.control_dt))
     for _ in range(steps):
         adapter.step()
     assert not adapter.script_running  # ended on its own
-    assert adapter._env.outcome().label == "success"
+    assert adapter.outcome().label == "success"
+    adapter.start_script()
+    adapter.set_operator_goals(adapter.operator_goals)  # goals set by hand end the script
+    assert not adapter.script_running
+
+
+def test_a_scripted_live_recording_is_labelled_success_by_the_task(adapter, tmp_path):
+    session = LiveSession(lambda: adapter, tmp_path)
+    session.start()
+    try:
+        session.reset("slide_cube", 0)
+        session.start_recording()
+        session.run_script()
+        session.pause()
+        goals = [session.step(30).operator_goals["ff"] for _ in range(11)]  # 5.5 s
+        done = session.stop_recording()
+    finally:
+        session.stop()
+    assert np.linalg.norm(goals[-1] - goals[0]) > 0.03  # the script moved the goals
+    assert done.label == "success" and done.reason.startswith("cube in the goal")
+    with RecordingReader(done.path) as rec:
+        assert (rec.meta.success, rec.meta.outcome_reason) == (done.label, done.reason)
 
 
 def test_a_live_recording_is_a_replayable_kinesthetic_demo(adapter, tmp_path):
@@ -53,7 +80,7 @@ def test_a_live_recording_is_a_replayable_kinesthetic_demo(adapter, tmp_path):
         session.reset("slide_cube", 1)
         session.start_recording()
         session.step(60)  # 1 s of sim, as fast as possible
-        path = session.stop_recording()
+        path = session.stop_recording().path
     finally:
         session.stop()
     with RecordingReader(path) as rec:

@@ -18,7 +18,7 @@ def test_dragging_a_handle_moves_the_finger(studio, probe):
     goal = start + np.array([0.0, 0.0, 0.02])  # lift the fingertip 2 cm
     probe.drag("/live/operator/ff", tuple(goal))
     eventually(
-        lambda: np.allclose(studio.live.adapter._op.goal[0], goal, atol=1e-9),
+        lambda: np.allclose(studio.services.live.snapshot().operator_goals["ff"], goal, atol=1e-9),
         what="the operator goal at the dragged position",
     )
     eventually(
@@ -39,10 +39,17 @@ def test_scripted_operator_runs_and_records_a_demo(studio, probe):
     eventually(lambda: studio.services.live.snapshot().task == TASK, what="reset")
     probe.set_gui(studio.live.record_buttons, "● record")
     probe.click(studio.live.script_button)
-    eventually(lambda: studio.live.adapter.script_running, what="the script")
-    eventually(lambda: studio.services.live.snapshot().sim_time > 1.5, timeout=5, what="1.5 s")
-    gizmo = studio.live.gizmos["ff"].position
-    np.testing.assert_allclose(gizmo, studio.services.live.snapshot().frame.x_o[0], atol=0.01)
+    live = studio.services.live
+    eventually(lambda: live.snapshot().script_running, what="the script")
+    eventually(lambda: "scripted operator" in studio.live.status.content, what="status")
+    eventually(lambda: live.snapshot().sim_time > 1.5, timeout=5, what="1.5 s")
+    probe.set_gui(studio.live.run_buttons, "pause")  # mid-push: the goal leads the tip
+    snap = eventually(lambda: (s := live.snapshot()).script_running and not s.playing and s)
+    goal, tip = snap.operator_goals["ff"], snap.frame.x_o[0]
+    eventually(  # the gizmo sits on the script's goal, not on the fingertip
+        lambda: np.allclose(studio.live.gizmos["ff"].position, goal, atol=1e-6), what="gizmo"
+    )
+    assert np.linalg.norm(goal - tip) > 1e-4
     probe.set_gui(studio.live.record_buttons, "■ stop")
     infos = eventually(
         lambda: studio.services.store.list(task=TASK, stage="kinesthetic")[1:], what="recording"
@@ -52,4 +59,10 @@ def test_scripted_operator_runs_and_records_a_demo(studio, probe):
     with RecordingReader(studio.services.store.path(TASK, made[0].id)) as rec:
         assert "init" in rec.meta.extra  # replayable by Stage 2
         assert "operator" in rec.arrays()
+        label, reason = rec.meta.success, rec.meta.outcome_reason
+    assert label in ("success", "partial", "failure") and reason  # judged by the task
+    eventually(  # the status line says how the task judged it
+        lambda: f"{made[0].id}: {label} ({reason})" in studio.live.status.content,
+        what="the outcome in the status line",
+    )
     assert any(made[0].id in o for o in studio.recordings.pick.options)
