@@ -51,7 +51,7 @@ def create_studio_app(
     @asynccontextmanager
     async def studio_lifespan(app: FastAPI, services: Services) -> AsyncIterator[None]:
         server = await run_in_threadpool(start_viser, viser_port)
-        studio = Studio(server, services, adapter, cfg or StudioCfg())
+        studio = Studio(server, services, cfg or StudioCfg())
         await run_in_threadpool(studio.start)
         app.state.studio = studio
         app.state.viser_url = f"http://{VISER_HOST}:{server.get_port()}"

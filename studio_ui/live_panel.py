@@ -32,16 +32,13 @@ LIVE_BUFFER = 1200  # snapshots kept for the rolling chart (~20 s at 60 per s)
 
 
 class LivePanel:
-    """Live-teaching controls and the drag gizmos; see the module docstring.
-
-    `adapter` is not used (the panel reaches the sim only through `live`); it stays until
-    `Studio` stops passing it."""
+    """Live-teaching controls and the drag gizmos; see the module docstring. The panel
+    reaches the sim only through `live` (the session's command queue and snapshots)."""
 
     def __init__(
         self,
         server: viser.ViserServer,
         live: LiveSession,
-        adapter: object | None,
         on_activate: Callable[[], None],
         on_recorded: Callable[[str, str], None],
     ) -> None:

@@ -22,7 +22,6 @@ import viser
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, NotFoundError
 from server.live import LiveUnavailableError
-from server.live_task import TaskLiveAdapter
 from server.services import Services
 from studio_ui.annotate import AnnotatePanel
 from studio_ui.frame_loop import FrameLoop
@@ -65,7 +64,6 @@ class Studio:
         self,
         server: viser.ViserServer,
         services: Services,
-        adapter: TaskLiveAdapter | None = None,
         cfg: StudioCfg | None = None,
     ) -> None:
         self.server, self.services = server, services
@@ -87,10 +85,10 @@ class Studio:
         server.initial_camera.position = (0.24, -0.20, 0.19)  # m: in front, right, above
         server.initial_camera.look_at = (0.08, 0.04, 0.02)  # the fingertips' workspace
         self.scene = ScenePanel(server)
-        self._build_panels(adapter)
+        self._build_panels()
         self.loop = FrameLoop(self._tick, self.cfg.hz)
 
-    def _build_panels(self, adapter: TaskLiveAdapter | None) -> None:
+    def _build_panels(self) -> None:
         gui, s = self.server.gui, self.services
         tabs = gui.add_tab_group()
         with tabs.add_tab("Recordings", viser.Icon.DATABASE):
@@ -98,7 +96,7 @@ class Studio:
                 self.server, s.store, self.load_recording, self._load_failed
             )
         with tabs.add_tab("Live", viser.Icon.HAND_FINGER):
-            self.live = LivePanel(self.server, s.live, adapter, self.activate_live, self._recorded)
+            self.live = LivePanel(self.server, s.live, self.activate_live, self._recorded)
         with tabs.add_tab("k_f & Stage 2", viser.Icon.ADJUSTMENTS_HORIZONTAL):
             self.tuning = TuningPanel(self.server, s.jobs, self)
         with tabs.add_tab("Annotate", viser.Icon.TAG):

@@ -44,7 +44,8 @@ class Outcome:
 
 @dataclasses.dataclass(frozen=True)
 class Waypoint:
-    """Operator hand points at time t (s): (n_fingers, 3) m, world."""
+    """The operator's fingertip goals at time t (s): (n_fingers, 3) m, world. (The grip
+    points that follow from them are what `/operator` records.)"""
 
     t: float
     points: np.ndarray

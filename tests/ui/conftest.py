@@ -54,7 +54,7 @@ def studio_factory(data_dir: Path) -> Iterator[Callable[..., Studio]]:
         services = build_services(settings, kinds=kinds, live_adapter=lambda: adapter)
         services.start()
         server = start_viser(0)
-        studio = Studio(server, services, adapter, StudioCfg())
+        studio = Studio(server, services, StudioCfg())
         studio.start()
         made.append(studio)
         return studio
