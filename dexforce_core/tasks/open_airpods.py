@@ -6,10 +6,14 @@ its top edge, and swings up about the hinge towards the palm. An over-centre spr
 the hinge (a zero-length tendon spring between case and lid) closes the lid with up to
 4 mN m below its toggle and holds it open against its stop at 110 deg beyond; with the
 lid's weight (about 1 mN m, closing) the lid tips open past about 81 deg. The index
-hooks the lip from below and beyond and pushes it up and over to 100 deg; the push also
-pulls the case towards the palm along the table (friction 0.4), so the thumb must press
-the case down and hold it by friction. Without pressing, the case slides and tilts, the
-lid rises about 40 deg and falls shut (the paper's partial outcome).
+comes in level from beyond, hooks the lip from below and beyond and pushes it up and
+over to 100 deg; the push also pulls the case towards the palm along the table
+(plastic on the table, friction 0.4), so the thumb must press the case down, leaning a
+little towards the lid, and hold it through its rubber pad (friction 1). With the
+index's forces but only the thumb's observed positions, the case slides back about
+3 mm under the index's pull and the lid rises about 30 deg and falls shut (the paper's
+partial outcome); replaying only the observed positions of both, the lip slips off the
+index and the lid does not open.
 A hidden pointer (a hinge the lid can push open but not pull back) records the largest
 opening.
 Success: the lid ends open (>= 80 deg) with the case flat (tilt < 20 deg).
@@ -38,13 +42,21 @@ SPRING_ARM = 0.008  # m, case anchor below the hinge and lid anchor from it
 SPRING_ANGLE = np.radians(25.0)  # lid anchor above the lid's top face: the spring toggles at 65 deg
 OPEN_DEG, OPENED_DEG, TILT_MAX_DEG = 80.0, 15.0, 20.0
 TIP_RADIUS = 0.012
+CASE_FRICTION = 0.4  # plastic (on the rubber fingertips the larger, theirs, applies)
+CASE_TABLE_FRICTION = 0.4  # plastic on the table
 CONTACT = dict(solref=[0.005, 1], solimp=[0.95, 0.99, 0.001, 0.5, 2])
 HINGE = np.array([BODY_L / 2, 0.0, HEIGHT])  # case frame: origin at the body's bottom centre
 CASE_XY = (0.0, 0.047)  # m, mean position; the lid points along +x
 LIP_BETA = np.radians(-35.0)  # lid frame: index centre below and beyond the lip's edge
 PUSH_DEG = 100.0  # how far the index pushes the lid
+APPROACH_X = 0.003  # m, beyond the hook point before moving in
 HOLD_X = -0.012  # m, case frame: where the thumb presses (near the back: its tip, not its side)
 HOLD_SQUEEZE = 2.6  # the thumb's press, relative to the index's push
+# m, case frame: the thumb presses down and a little towards the lid. A straight-down
+# press leaves the thumb's pad pushing the case back (towards the palm) at its top
+# edge, which tips the case's front up about its back edge and lifts the lip off the
+# index; leaning into the case cancels that and resists the index's pull.
+HOLD_DX = 0.003
 
 
 @register
@@ -60,7 +72,9 @@ class OpenAirpods(Task):
     )
     object_names = ("case",)
     hand_cfg = HandCfg(palm_pos=(0.0, 0.0, 0.105))  # 10 mm lower: the index reaches the lid's arc
-    posture = np.array([0.0, 0.3, 1.0, 0.8] + [0, 0.15, 0.3, 0.3] * 2 + [1.25, -0.1, 0.3, 1.4])
+    # The thumb rests 6 mm above its press point (lower, it would touch the case and
+    # push it while the scene settles).
+    posture = np.array([0.0, 0.3, 1.0, 0.8] + [0, 0.15, 0.3, 0.3] * 2 + [1.25, -0.1, 0.5, 1.4])
 
     def build(self, spec: mujoco.MjSpec, variant: str) -> None:
         spec.add_material(name="case", rgba=[0.95, 0.95, 0.95, 1])
@@ -73,10 +87,21 @@ class OpenAirpods(Task):
             pos=[0, 0, HEIGHT / 2],
             mass=BODY_MASS,
             material="case",
-            friction=[0.4, 0.005, 0.0001],
-            priority=1,  # plastic on the table; the fingertips' rubber elsewhere
+            friction=[CASE_FRICTION, 0.005, 0.0001],  # against the fingertips: their rubber
             **CONTACT,
         )
+        if self.hand_cfg.table:
+            # Plastic on the table: an explicit pair sets its friction (the default
+            # rule, the larger of the two geoms', would also apply to the fingertips).
+            spec.add_exclude(bodyname1="case", bodyname2="world")
+            spec.add_pair(
+                geomname1="case_body",
+                geomname2="table",
+                condim=3,
+                friction=[CASE_TABLE_FRICTION, CASE_TABLE_FRICTION, 0.005, 0.0001, 0.0001],
+                solref=CONTACT["solref"],
+                solimp=CONTACT["solimp"],
+            )
         lid = case.add_body(name="lid", pos=HINGE)
         # Axis -y: a positive angle lifts the lid's far (+x) end.
         lid.add_joint(
@@ -191,18 +216,22 @@ class OpenAirpods(Task):
         frame = _CaseFrame(init)
         edge = np.array([LID_L + LIP_L, -LIP_T])  # lid frame
         out = np.array([np.cos(LIP_BETA), np.sin(LIP_BETA)])
+        hook = edge + (TIP_RADIUS - squeeze) * out  # lid frame, pressed into the lip
+        # Come in level with the hook point from beyond, clear of the table (its centre
+        # is about 1.3 mm higher than the tip's radius): an approach that brushes the table
+        # records a press that the force-informed replay turns into a push under the lid.
         index = {
-            0.8: frame.lid(0, edge + (TIP_RADIUS + 0.006) * out + [0.004, 0.004]),
-            1.3: frame.lid(0, edge + (TIP_RADIUS + 0.002) * out),
+            0.8: frame.lid(0, hook + [APPROACH_X + 0.006, 0.003]),
+            1.3: frame.lid(0, hook + [APPROACH_X, 0.0]),
         }
         for k, deg in enumerate(np.linspace(0, PUSH_DEG, 9)):
-            index[1.6 + 0.2 * k] = frame.lid(np.radians(deg), edge + (TIP_RADIUS - squeeze) * out)
+            index[1.6 + 0.2 * k] = frame.lid(np.radians(deg), hook)
         t_push = max(index)
         # Straight out from under the lip: moving off any other way, it drags the lid back.
         index[t_push + 0.3] = frame.lid(np.radians(PUSH_DEG), edge + (TIP_RADIUS + 0.008) * out)
         index[t_push + 0.6] = index[t_push + 0.3] + frame.world([0.01, 0, 0.005])
         top = np.array([HOLD_X, HEIGHT + TIP_RADIUS])
-        press = top - [0, HOLD_SQUEEZE * squeeze]
+        press = top + [HOLD_DX, -HOLD_SQUEEZE * squeeze]
         thumb = {
             0.8: frame.case(top + [0, 0.01]),
             1.1: frame.case(top + [0, 0.001]),

@@ -1,12 +1,15 @@
 """open_airpods: the over-centre hinge, the max-opening pointer, seeded resets, the
 documented outcome criteria, and the paper's claim on one demo (the x_f replay flips the
-lid open, the x_o replay lets the case slide and the lid fall shut)."""
+lid open, the x_o replay does not; without the thumb's press the case slides and the lid
+falls shut)."""
 
 import mujoco
 import numpy as np
 import pytest
 from force_checks import demo_and_replays
 
+from dexforce_core.control import force_informed_targets
+from dexforce_core.pipeline import replay_targets
 from dexforce_core.tasks import TaskEnv
 
 
@@ -54,6 +57,8 @@ def test_lid_closes_below_its_tipping_angle_and_opens_above(env):
 
 def test_seeded_reset_is_deterministic_and_steps(env):
     a = env.reset(seed=7)
+    # The resting thumb clears the case: it settles where it was sampled.
+    np.testing.assert_allclose(env.object_poses()["case"][0][:2], a["case_xy"], atol=5e-4)
     pose_a = np.concatenate(env.object_poses()["case"])
     assert env.reset(seed=7) == a
     np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()["case"]))
@@ -68,3 +73,12 @@ def test_seeded_reset_is_deterministic_and_steps(env):
 def test_demo_xf_replay_opens_and_xo_replay_does_not(env):
     demo, xf, xo = demo_and_replays(env, seed=3)
     assert xo.outcome.label != "success", xo.outcome.reason
+    # The thumb's press is what holds the case: with the index's force-informed targets
+    # but the thumb's observed positions, the case slides and the lid falls shut.
+    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
+    targets = force_informed_targets(x_o, f, 0.0045)
+    targets[:, 1] = x_o[:, 1]
+    no_press = replay_targets(env, demo.init, targets)
+    assert no_press.outcome.label == "partial", no_press.outcome.reason
+    case_x = no_press.objects["case"][0][:, 0]
+    assert case_x.max() - case_x.min() > 0.0015
