@@ -24,7 +24,7 @@ def outcome_bars(
 ) -> Path:
     """Stacked success/partial/failure bars per policy (rates), `*` on significant ones."""
     names = list(results)
-    fig, ax = plt.subplots(figsize=(1.4 + 1.3 * len(names), 3.4), dpi=120)
+    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(names), 3.8), dpi=120)
     bottom = [0.0] * len(names)
     for label in ("success", "partial", "failure"):
         vals = [getattr(results[n], label) / max(1, results[n].n) for n in names]
@@ -34,6 +34,10 @@ def outcome_bars(
         c = results[n]
         mark = " *" if stars and stars.get(n) else ""
         ax.text(i, 1.02, f"{c.success}/{c.n}{mark}", ha="center", fontsize=9)
+    if max(len(n) for n in names) > 10:
+        ax.tick_params(axis="x", labelrotation=20)
+        for label in ax.get_xticklabels():
+            label.set_horizontalalignment("right")
     ax.set_ylim(0, 1.15)
     ax.set_ylabel("fraction of rollouts")
     ax.set_title(title)
