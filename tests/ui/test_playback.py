@@ -59,7 +59,10 @@ def test_k_f_moves_targets_and_the_plot(studio, probe):
     probe.set_gui(studio.tuning.k_f_slider, 0.01)
     expected = a["x_o"][i, 0] + 0.01 * a["f"][i, 0]
     eventually(
-        lambda: np.allclose(studio.scene.targets["ff"].position, expected, atol=1e-6),
+        lambda: (
+            "ff" in studio.scene.targets  # overlays are built on the frame thread
+            and np.allclose(studio.scene.targets["ff"].position, expected, atol=1e-6)
+        ),
         what="targets at k_f = 0.01",
     )
     assert studio.tuning.k_f_number.value == pytest.approx(0.01)  # the number follows

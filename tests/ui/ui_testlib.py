@@ -11,10 +11,18 @@ DEMO = "kin-s000-demo"
 
 
 def eventually(check: Callable[[], object], timeout: float = 10.0, what: str = "condition"):
-    """Poll `check` until it returns a truthy value (returned) or `timeout` s pass."""
+    """Poll `check` until it returns a truthy value (returned) or `timeout` s pass.
+
+    A KeyError from `check` counts as "not yet": the page builds its handles (overlays
+    per finger) on its frame thread, after the call that asked for them returns."""
     deadline = time.monotonic() + timeout
     while True:
-        value = check()
+        try:
+            value = check()
+        except KeyError:
+            if time.monotonic() > deadline:
+                raise
+            value = None
         if value:
             return value
         if time.monotonic() > deadline:
