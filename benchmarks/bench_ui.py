@@ -102,24 +102,15 @@ def updates_per_s(probe, seconds: float, during=None) -> float:
 
 
 def run(minutes: float) -> dict:
-    from server.live_task import TaskLiveAdapter
-    from server.services import build_services
-    from server.settings import Settings
-    from studio_ui import Studio, start_viser
+    from studio_ui.app import standalone_studio
     from studio_ui.probe import ViserProbe
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         rec_id, n_frames = synthetic_recording(Path(tmp), minutes)
         write_s = time.perf_counter() - t0
-        adapter = TaskLiveAdapter()
-        services = build_services(Settings(data_dir=Path(tmp), max_workers=1),
-                                  live_adapter=lambda: adapter)  # fmt: skip
-        services.start()
-        server = start_viser(0)
-        studio = Studio(server, services, adapter)
-        studio.start()
-        try:
+        with standalone_studio(Path(tmp)) as studio:
+            services, server = studio.services, studio.server
             t0 = time.perf_counter()
             studio.load_recording(TASK, rec_id)
             load_s = time.perf_counter() - t0
@@ -142,10 +133,6 @@ def run(minutes: float) -> dict:
                 realtime = (services.live.snapshot().sim_time - sim0) / (
                     time.perf_counter() - wall0
                 )
-        finally:
-            studio.stop()
-            services.stop()
-            server.stop()
     return {
         "recording_minutes": minutes,
         "frames": n_frames,

@@ -36,44 +36,30 @@ def make_data(root: Path) -> tuple[str, str]:
 def main() -> int:
     from playwright.sync_api import sync_playwright
 
-    from server.live_task import TaskLiveAdapter
-    from server.services import build_services
-    from server.settings import Settings
-    from studio_ui import Studio, start_viser
+    from studio_ui.app import standalone_studio
 
     with tempfile.TemporaryDirectory() as tmp:
         task, rep = make_data(Path(tmp))
-        adapter = TaskLiveAdapter()
-        services = build_services(Settings(data_dir=Path(tmp), max_workers=1),
-                                  live_adapter=lambda: adapter)  # fmt: skip
-        services.start()
-        server = start_viser(0)
-        studio = Studio(server, services, adapter)
-        studio.start()
-        pb = studio.load_recording(task, rep)
-        f = np.linalg.norm(pb.companion.arrays["f"][:, 0], axis=-1)
-        studio.request_seek(float(pb.companion.t[int(np.argmax(f))]))
-        try:
-            with sync_playwright() as p:
-                browser = p.chromium.launch(
-                    executable_path=CHROMIUM, headless=True,
-                    args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
-                )  # fmt: skip
-                page = browser.new_page(viewport=VIEWPORT)
-                page.goto(f"http://127.0.0.1:{server.get_port()}")
-                page.wait_for_selector("canvas", timeout=60_000)
-                time.sleep(3)
-                page.screenshot(timeout=120_000)  # the slow first frame (shaders)
-                close = page.locator("button.mantine-Notification-closeButton")
-                if close.count():
-                    close.first.click()
-                time.sleep(2)
-                page.screenshot(path=str(OUT), timeout=120_000)
-                browser.close()
-        finally:
-            studio.stop()
-            services.stop()
-            server.stop()
+        with standalone_studio(Path(tmp)) as studio, sync_playwright() as p:
+            server = studio.server
+            pb = studio.load_recording(task, rep)
+            f = np.linalg.norm(pb.companion.arrays["f"][:, 0], axis=-1)
+            studio.request_seek(float(pb.companion.t[int(np.argmax(f))]))
+            browser = p.chromium.launch(
+                executable_path=CHROMIUM, headless=True,
+                args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+            )  # fmt: skip
+            page = browser.new_page(viewport=VIEWPORT)
+            page.goto(f"http://127.0.0.1:{server.get_port()}")
+            page.wait_for_selector("canvas", timeout=60_000)
+            time.sleep(3)
+            page.screenshot(timeout=120_000)  # the slow first frame (shaders)
+            close = page.locator("button.mantine-Notification-closeButton")
+            if close.count():
+                close.first.click()
+            time.sleep(2)
+            page.screenshot(path=str(OUT), timeout=120_000)
+            browser.close()
     print(f"wrote {OUT}")
     return 0
 

@@ -4,20 +4,23 @@ viser cannot be mounted inside FastAPI, so it runs in the same process on its ow
 the app's lifespan starts the services (via `server.app.create_app`), then a
 `ViserServer` bound to 127.0.0.1 with the origin guard, then the `Studio` on the same
 `Services` object the REST routes use; shutdown stops them in reverse order. The live
-session gets a `TaskLiveAdapter`, shared with the studio for the scripted operator.
+session gets a `TaskLiveAdapter`. `standalone_studio` starts the same stack without the
+HTTP server (tests, benchmarks, the screenshot script).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from collections.abc import AsyncIterator, Callable, Iterator
+from contextlib import asynccontextmanager, contextmanager
+from pathlib import Path
 
 import viser
 from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from server.app import create_app
+from server.job_kinds import JobKinds
 from server.live_task import TaskLiveAdapter
 from server.services import Services, build_services
 from server.settings import Settings
@@ -34,6 +37,28 @@ def start_viser(port: int) -> viser.ViserServer:
     server = viser.ViserServer(host=VISER_HOST, port=port, verbose=False)
     install_origin_guard(server)
     return server
+
+
+@contextmanager
+def standalone_studio(
+    data_dir: Path, *, kinds: JobKinds | None = None, max_workers: int = 1,
+    viser_port: int = 0, cfg: StudioCfg | None = None,
+) -> Iterator[Studio]:  # fmt: skip
+    """Services over `data_dir` (with the task live adapter) and a started studio on a
+    loopback viser server; everything is stopped on exit."""
+    adapter = TaskLiveAdapter()
+    settings = Settings(data_dir=data_dir, max_workers=max_workers)
+    services = build_services(settings, kinds=kinds, live_adapter=lambda: adapter)
+    services.start()
+    server = start_viser(viser_port)
+    studio = Studio(server, services, cfg or StudioCfg())
+    studio.start()
+    try:
+        yield studio
+    finally:
+        studio.stop()
+        services.stop()
+        server.stop()
 
 
 def create_studio_app(

@@ -7,6 +7,7 @@ adapter); `ViserProbe` drives it over a real websocket like a browser.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -17,10 +18,8 @@ from ui_testlib import DEMO, TASK
 from dexforce_core.pipeline import kinesthetic_demo, write_episode
 from dexforce_core.tasks import TaskEnv
 from server.job_kinds import JobKinds
-from server.live_task import TaskLiveAdapter
-from server.services import build_services
-from server.settings import Settings
-from studio_ui import Studio, StudioCfg, start_viser
+from studio_ui import Studio
+from studio_ui.app import standalone_studio
 from studio_ui.probe import ViserProbe
 
 
@@ -46,24 +45,12 @@ def data_dir(demo_dir: Path, tmp_path: Path) -> Path:
 @pytest.fixture
 def studio_factory(data_dir: Path) -> Iterator[Callable[..., Studio]]:
     """Make started studios; `kinds` replaces the job kinds (default: the built-in ones)."""
-    made = []
+    with contextlib.ExitStack() as stack:
 
-    def make(kinds: JobKinds | None = None) -> Studio:
-        adapter = TaskLiveAdapter()
-        settings = Settings(data_dir=data_dir, max_workers=2)
-        services = build_services(settings, kinds=kinds, live_adapter=lambda: adapter)
-        services.start()
-        server = start_viser(0)
-        studio = Studio(server, services, StudioCfg())
-        studio.start()
-        made.append(studio)
-        return studio
+        def make(kinds: JobKinds | None = None) -> Studio:
+            return stack.enter_context(standalone_studio(data_dir, kinds=kinds, max_workers=2))
 
-    yield make
-    for studio in made:
-        studio.stop()
-        studio.services.stop()
-        studio.server.stop()
+        yield make
 
 
 @pytest.fixture

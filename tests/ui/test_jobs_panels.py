@@ -32,6 +32,7 @@ def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
     np.testing.assert_allclose(
         studio.scene.stage2["ff"].position, pb.primary.arrays["x_o"][pb.primary.index(t), 0]
     )
+
     def both_stages_plotted() -> bool:  # the chart is rebuilt on the frame thread
         labels = [s["label"] for s in studio.timeline.chart.series]
         return "|f| ff (Stage 2)" in labels and "|f| ff (Stage 1)" in labels
