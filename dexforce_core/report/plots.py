@@ -36,8 +36,8 @@ def outcome_bars(
         ax.text(i, 1.02, f"{c.success}/{c.n}{mark}", ha="center", fontsize=9)
     if max(len(n) for n in names) > 10:
         ax.tick_params(axis="x", labelrotation=20)
-        for label in ax.get_xticklabels():
-            label.set_horizontalalignment("right")
+        for tick in ax.get_xticklabels():
+            tick.set_horizontalalignment("right")
     ax.set_ylim(0, 1.15)
     ax.set_ylabel("fraction of rollouts")
     ax.set_title(title)
