@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib
-import importlib.util
 
 from dexforce_core.errors import NotFoundError
 from dexforce_core.tasks.base import Task, TaskInfo
@@ -51,5 +50,4 @@ BUILTIN = (
 
 def _load_builtin() -> None:
     for name in BUILTIN:
-        if importlib.util.find_spec(name) is not None:
-            importlib.import_module(name)
+        importlib.import_module(name)
