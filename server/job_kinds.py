@@ -12,7 +12,7 @@ store lists them):
 - replay   `dexforce_core.pipeline:replay(recording, out_dir, k_f, targets, images)`
 - sweep    `dexforce_core.pipeline:sweep(recording, workers)`
 - train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
-           epochs, seed, resume, size, batch_size)`: recordings = Stage-2 paths,
+           epochs, seed, resume, size, batch_size, goal)`: recordings = Stage-2 paths,
            out_dir = policies/<run>
 - evaluate `dexforce_core.learn.runs:evaluate(checkpoint, out_dir, n, variant, seed)`:
            checkpoint = the run folder policies/<run>, out_dir = the data dir
@@ -136,6 +136,9 @@ class TrainParams(_Params):
         description="U-Net widths: tiny (tests), small (64/128/256, CPU), paper (256/512/1024)",
     )
     batch_size: int = Field(64, ge=1, le=4096)
+    goal: bool = Field(
+        True, description="state variants observe the task's goal marker, as the image does"
+    )
 
 
 class EvaluateParams(_Params):
@@ -233,7 +236,7 @@ def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
         raise ConfigError(str(exc)) from None
     if p.resume and not out.is_dir():
         raise ConfigError(f"cannot resume policy run {run!r}: it does not exist")
-    fields = ("observation", "action", "epochs", "seed", "resume", "size", "batch_size")
+    fields = ("observation", "action", "epochs", "seed", "resume", "size", "batch_size", "goal")
     return {"recordings": paths, "out_dir": out, **{f: getattr(p, f) for f in fields}}
 
 

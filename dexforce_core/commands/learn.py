@@ -31,6 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--threads", type=int, default=None, help="torch threads (1 is fastest on a busy CPU)"
     )
+    p.add_argument(
+        "--no-goal",
+        dest="goal",
+        action="store_false",
+        help="hide the task's goal marker from state observations (the image variants see it)",
+    )
     p.set_defaults(func=_train)
 
     p = sub.add_parser(
@@ -71,6 +77,7 @@ def _train(args: argparse.Namespace) -> int:
         size=args.size,
         batch_size=args.batch_size,
         threads=args.threads,
+        goal=args.goal,
     )
     summary.pop("recordings", None)
     print(json.dumps(summary))

@@ -24,8 +24,9 @@ def primary_object(task: str) -> str | None:
 
 
 def episode_from_recording(path: Path | str, images: bool = False) -> dict[str, np.ndarray]:
-    """Arrays of one recording: t, x_o, f, moment, contact, targets, object_pose (T, 7)
-    and, with `images`, image (T, H, W, 3) uint8 (the wrist image at each frame)."""
+    """Arrays of one recording: t, x_o, f, moment, contact, targets, object_pose (T, 7),
+    goal (T, 3) where the task has a goal marker and, with `images`, image (T, H, W, 3)
+    uint8 (the wrist image at each frame)."""
     p = Path(path)
     stat = p.stat()
     return dict(_cached(str(p.resolve()), stat.st_size, stat.st_mtime_ns, images))
@@ -38,6 +39,13 @@ def _cached(path: str, size: int, mtime_ns: int, images: bool) -> dict[str, np.n
     ep: dict[str, np.ndarray] = {k: a[k] for k in ("t", "x_o", "f", "moment", "contact") if k in a}
     if "targets" in a:
         ep["targets"] = a["targets"]
+    init = reader.meta.extra.get("init")
+    try:
+        goal = get_task(reader.meta.task).goal(init) if isinstance(init, dict) else None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{path}: its initial configuration has no usable goal ({exc})") from None
+    if goal is not None:
+        ep["goal"] = np.tile(np.asarray(goal, dtype=np.float64), (len(a["t"]), 1))
     obj = primary_object(reader.meta.task)
     if obj is not None:
         ep["object_pose"] = np.concatenate(

@@ -42,6 +42,7 @@ class DatasetCfg:
     stride: int = 3
     fingers: tuple[int, ...] | None = None
     contact_threshold_n: float = 0.55
+    goal: bool = True
 
     def __post_init__(self) -> None:
         choice("obs variant", self.obs, OBS_VARIANTS)
@@ -63,6 +64,8 @@ class DatasetCfg:
             if len(set(self.fingers)) != len(self.fingers):
                 raise ConfigError(f"fingers must be distinct, got {self.fingers}")
         finite_float("contact_threshold_n", self.contact_threshold_n, lo=0.0)
+        if not isinstance(self.goal, bool):
+            raise ConfigError(f"goal must be true or false, got {self.goal!r}")
 
     @property
     def uses_image(self) -> bool:
@@ -116,7 +119,9 @@ class EpisodeDataset(Dataset):
             except ConfigError as exc:
                 raise ConfigError(f"episode {k}: {exc}") from None
             fingers = self._fingers(ep["x_o"].shape[1], k)
-            states.append(features.state_features(ep, cfg.obs, fingers, cfg.contact_threshold_n))
+            states.append(
+                features.state_features(ep, cfg.obs, fingers, cfg.contact_threshold_n, cfg.goal)
+            )
             actions.append(features.action_features(ep, cfg.action, fingers))
             images += [ep["image"]] if cfg.uses_image else []
             lengths.append(len(ep["t"]))

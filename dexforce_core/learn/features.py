@@ -6,7 +6,12 @@ An episode is a dict of numpy arrays sampled at 30 Hz, all with the same length 
     "f" (T, n, 3) contact force of each fingertip on the object, N, world;
     "moment" (T, n, 3) N m; "targets" (T, n, 3) force-informed targets x_f, m, world;
     optional "contact" (T, n) bool; "image" (T, H, W, 3) uint8; "object_pose" (T, 7)
-    position (m) + quaternion wxyz.
+    position (m) + quaternion wxyz; "goal" (T, 3) m, world, the task's goal marker.
+
+State variants stand in for the wrist image, so they carry what the image shows that
+the object pose does not: the goal marker's position, for tasks that draw one
+(`Task.goal`). Without it slide_cube's goal, 3 cm from wherever the cube started, is
+not observable once the cube moves (see the README's policy section).
 
 Binary contact is the paper's definition, `|f| > threshold` (0.55 N), computed from
 `f` so that it matches what the F/T sensor reads; the simulator's `contact` flag is
@@ -28,9 +33,9 @@ OBS_PARTS: dict[str, tuple[str, ...]] = {
     "rgb_ft": ("f", "moment"),
     "rgb_contact": ("contact",),
     "rgb": (),
-    "state_ft": ("object_pose", "x_o", "f", "moment"),
-    "state_contact": ("object_pose", "x_o", "contact"),
-    "state": ("object_pose", "x_o"),
+    "state_ft": ("object_pose", "goal", "x_o", "f", "moment"),
+    "state_contact": ("object_pose", "goal", "x_o", "contact"),
+    "state": ("object_pose", "goal", "x_o"),
 }
 ACTION_VARIANTS = ("force_informed", "observed")
 _FINGER_VECTORS = ("x_o", "f", "moment", "targets")
@@ -57,18 +62,21 @@ def episode_length(episode: Episode, needed: Sequence[str]) -> int:
 
 
 def _check_shape(key: str, arr: np.ndarray) -> None:
-    expected = {"t": 1, "object_pose": 2, "contact": 2, "image": 4}.get(key, 3)
+    expected = {"t": 1, "object_pose": 2, "goal": 2, "contact": 2, "image": 4}.get(key, 3)
     ok = arr.ndim == expected
     if key in _FINGER_VECTORS:
         ok = ok and arr.shape[-1] == 3
     if key == "object_pose":
         ok = ok and arr.shape[-1] == 7
+    if key == "goal":
+        ok = ok and arr.shape[-1] == 3
     if key == "image":
         ok = ok and arr.shape[-1] == 3 and arr.dtype == np.uint8
     if not ok:
         want = {
             "t": "(T,)",
             "object_pose": "(T, 7)",
+            "goal": "(T, 3)",
             "contact": "(T, n)",
             "image": "(T, H, W, 3) uint8",
         }.get(key, "(T, n, 3)")
@@ -78,27 +86,37 @@ def _check_shape(key: str, arr: np.ndarray) -> None:
 
 
 def needed_keys(obs: str, action: str) -> tuple[str, ...]:
-    """Arrays an episode must hold for this observation and action variant."""
+    """Arrays an episode must hold for this observation and action variant ("goal" is
+    optional: only tasks with a goal marker have it)."""
     keys = ["t", "x_o"]
-    keys += [k if k != "contact" else "f" for k in OBS_PARTS[obs]]
+    keys += [{"contact": "f"}.get(k, k) for k in OBS_PARTS[obs] if k != "goal"]
     keys += ["targets"] if action == "force_informed" else []
     keys += ["image"] if obs.startswith("rgb") else []
     return tuple(dict.fromkeys(keys))
 
 
 def state_features(
-    episode: Episode, obs: str, fingers: Sequence[int], contact_threshold_n: float
+    episode: Episode,
+    obs: str,
+    fingers: Sequence[int],
+    contact_threshold_n: float,
+    goal: bool = True,
 ) -> np.ndarray:
     """Low-dimensional observation per frame, shape `(T, Ds)` float32.
 
-    Concatenates, in `OBS_PARTS[obs]` order: object pose (7), then per used finger
-    `x_o` (3 each), `f` (3 each), `moment` (3 each) or binary contact (1 each).
-    `rgb` has `Ds = 0` (the image is the only observation).
+    Concatenates, in `OBS_PARTS[obs]` order: object pose (7), the goal marker (3, when
+    `goal` and the episode has one), then per used finger `x_o` (3 each), `f` (3 each),
+    `moment` (3 each) or binary contact (1 each). `rgb` has `Ds = 0` (the image is the
+    only observation).
     """
     t_len = len(episode["t"])
     parts = [np.zeros((t_len, 0))]
     for key in OBS_PARTS[obs]:
-        if key == "object_pose":
+        if key == "goal":
+            if goal and "goal" in episode:
+                _check_shape("goal", np.asarray(episode["goal"]))
+                parts.append(np.asarray(episode["goal"]))
+        elif key == "object_pose":
             parts.append(np.asarray(episode[key]))
         elif key == "contact":
             force = np.asarray(episode["f"])[:, fingers]

@@ -46,7 +46,7 @@ class PolicyActor:
         ep = {k: np.stack([h[k] for h in self.history]) for k in self.history[0]}
         ep["t"] = np.arange(len(self.history), dtype=float)
         state = features.state_features(
-            ep, self.cfg.obs, self.fingers, self.cfg.contact_threshold_n
+            ep, self.cfg.obs, self.fingers, self.cfg.contact_threshold_n, self.cfg.goal
         )
         obs = {"state": torch.from_numpy(state)[None]}
         if self.cfg.uses_image:
@@ -68,6 +68,7 @@ def policy_rollout(
     frames = FrameCollector(env, camera)
     actor = PolicyActor(policy, cfg, len(env.info.fingers), seed)
     obj = primary_object(env.info.name)
+    goal = env.task.goal(env.init)
     n_steps = int(round((env.info.duration_s + extra_s) * 30 / cfg.stride))
     try:
         for _ in range(n_steps):
@@ -76,6 +77,8 @@ def policy_rollout(
             if obj is not None:
                 pos, quat = env.object_poses()[obj]
                 obs["object_pose"] = np.concatenate([pos, quat])
+            if goal is not None:
+                obs["goal"] = goal
             if camera is not None:
                 obs["image"] = camera.render(env.data)
             x_d = actor.act(obs)

@@ -59,11 +59,13 @@ def train_policy(
     size: str = "small",
     batch_size: int = 64,
     threads: int | None = None,
+    goal: bool = True,
     progress: Progress | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> dict:
     """Train a Diffusion Policy on the successful Stage-2 recordings among `recordings` (one
-    task); returns a summary. Progress messages read `epoch=E/N loss=L eta_s=S`."""
+    task); returns a summary. Progress messages read `epoch=E/N loss=L eta_s=S`.
+    `goal=False` hides the task's goal marker from state observations."""
     choice("model size", size, SIZES)
     progress = progress or _noop
     metas = [RecordingReader(p).meta for p in recordings]
@@ -76,7 +78,7 @@ def train_policy(
     tasks = {m.task for m in metas}
     if len(tasks) != 1:
         raise ConfigError(f"training recordings must all be of one task, got {sorted(tasks)}")
-    dcfg = DatasetCfg(obs=observation, action=action)
+    dcfg = DatasetCfg(obs=observation, action=action, goal=goal)
     episodes = load_episodes(recordings, images=dcfg.uses_image)
     dataset = EpisodeDataset(episodes, dcfg)
     pcfg = DiffusionPolicyCfg(
@@ -92,6 +94,7 @@ def train_policy(
         "observation": observation,
         "action": action,
         "size": size,
+        "goal": goal,
         "recordings": [Path(p).name for p in recordings],
     }
     (out / RUN_FILE).write_text(json.dumps(run_info, indent=2) + "\n")

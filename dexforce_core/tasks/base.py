@@ -82,3 +82,9 @@ class Task(abc.ABC):
 
     object_names: tuple[str, ...] = ()
     """Free bodies whose poses are recorded on /objects."""
+
+    def goal(self, init: dict) -> np.ndarray | None:
+        """Position (3,) m, world, of the goal marker drawn in the scene for `init`, or None
+        when the task has none. The wrist image shows the marker; state observations carry
+        this position in its place (see `dexforce_core.learn.features`)."""
+        return None

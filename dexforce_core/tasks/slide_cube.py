@@ -72,6 +72,9 @@ class SlideCube(Task):
         data.qpos[adr : adr + 7] = [x, y, HALF_H, 1, 0, 0, 0]
         model.geom_pos[model.geom("goal").id][:2] = [init["goal_x"], y]
 
+    def goal(self, init: dict) -> np.ndarray:
+        return np.array([init["goal_x"], init["cube_xy"][1], 0.0])
+
     def outcome(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> Outcome:
         body = model.body("cube").id
         pos, quat = data.xpos[body], data.xquat[body]

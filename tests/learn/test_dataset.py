@@ -91,6 +91,20 @@ def test_used_fingers_select_columns(episode):
     )
 
 
+def test_goal_follows_the_object_pose_in_state_variants_only(episode):
+    goal = np.tile([0.05, 0.04, 0.0], (len(episode["t"]), 1))
+    with_goal = dict(episode, goal=goal)
+    ds = EpisodeDataset([with_goal], DatasetCfg(obs="state"))
+    assert ds.state_dim == 7 + 3 + 12
+    np.testing.assert_allclose(ds.state[:, 7:10].numpy(), goal[::3], rtol=1e-6)
+    assert EpisodeDataset([with_goal], DatasetCfg(obs="state", goal=False)).state_dim == 7 + 12
+    assert EpisodeDataset([episode], DatasetCfg(obs="state")).state_dim == 7 + 12  # no marker
+    seen = dict(make_episode(image_hw=8), goal=goal)  # the image shows the marker itself
+    assert EpisodeDataset([seen], DatasetCfg(obs="rgb_contact")).state_dim == 4
+    with pytest.raises(ConfigError, match=r"goal.*\(T, 3\)"):
+        EpisodeDataset([dict(episode, goal=goal[:, :2])], DatasetCfg(obs="state"))
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
@@ -101,6 +115,7 @@ def test_used_fingers_select_columns(episode):
         ({"stride": 0}, "stride"),
         ({"fingers": (0, 0)}, "distinct"),
         ({"contact_threshold_n": -1.0}, "contact_threshold_n"),
+        ({"goal": "yes"}, "goal must be true or false"),
     ],
 )
 def test_invalid_dataset_cfg_raises_config_error(kwargs, message):

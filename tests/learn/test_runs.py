@@ -26,6 +26,11 @@ def test_episode_from_replay_has_features(replays):
     assert ep["x_o"].shape == (T, 1, 3) and ep["targets"].shape == (T, 1, 3)
     assert ep["object_pose"].shape == (T, 7) and ep["image"].shape == (T, 128, 128, 3)
     assert episode_from_recording(paths[0], images=True) is not ep  # a copy of the cached dict
+    # slide_cube draws a goal marker 3 cm towards the palm from the cube's start
+    init = RecordingReader(paths[0]).meta.extra["init"]
+    assert ep["goal"].shape == (T, 3)
+    np.testing.assert_allclose(ep["goal"][:, 0], init["goal_x"])
+    assert ep["goal"][0, 0] == pytest.approx(ep["object_pose"][0, 0] - 0.03, abs=1e-4)
 
 
 @pytest.mark.parametrize("observation", ["state_ft", "rgb_ft"])
@@ -54,6 +59,23 @@ def test_train_then_evaluate_records_labelled_rollouts(replays, tmp_path, observ
     assert np.isfinite(reader.arrays()["targets"]).all()
     saved = json.loads((tmp_path / "run" / "eval-default.json").read_text())
     assert saved["n"] == 1 and saved["observation"] == observation
+
+
+def test_goal_marker_is_a_state_observation_unless_turned_off(replays, tmp_path):
+    data, paths = replays
+    dims = {}
+    for goal in (True, False):
+        summary = train_policy(
+            paths, tmp_path / str(goal), epochs=1, size="tiny", batch_size=16, goal=goal
+        )
+        assert summary["goal"] is goal
+        config = json.loads((tmp_path / str(goal) / "config.json").read_text())
+        assert config["dataset"]["goal"] is goal
+        dims[goal] = config["policy"]["state_dim"]
+        # the rollout builds the same observation the policy was trained on
+        result = evaluate(tmp_path / str(goal), data, n=1, seed=10_001)
+        assert result["success"] + result["partial"] + result["failure"] == 1
+    assert dims[True] == dims[False] + 3
 
 
 def test_train_rejects_bad_arguments(replays, tmp_path):
