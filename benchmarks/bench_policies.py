@@ -7,6 +7,7 @@
 a plot, and the wall time of each step. Last line: JSON.
 
     python benchmarks/bench_policies.py [--data-dir DIR] [--demos 50] [--epochs 60] [--n 30]
+        [--no-goal]
 """
 
 import argparse
@@ -37,6 +38,12 @@ def main() -> None:
     ap.add_argument(
         "--threads", type=int, default=1, help="torch threads (1 is fastest on a busy CPU)"
     )
+    ap.add_argument(
+        "--no-goal",
+        dest="goal",
+        action="store_false",
+        help="hide the goal marker from the state observations (the pre-goal setup)",
+    )
     args = ap.parse_args()
     timings, out = {}, {}
     t0 = time.perf_counter()
@@ -61,6 +68,7 @@ def main() -> None:
             epochs=args.epochs,
             size=args.size,
             threads=args.threads,
+            goal=args.goal,
             resume=(run / "model.safetensors").exists(),
         )
         timings[f"train_{name}_s"] = round(time.perf_counter() - t, 1)
@@ -86,6 +94,7 @@ def main() -> None:
                 "train_demos": len(paths),
                 "epochs": args.epochs,
                 "size": args.size,
+                "goal": args.goal,
                 "results": out,
                 "fisher_vs_state": fisher,
                 "fisher_q1": q1,

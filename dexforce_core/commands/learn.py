@@ -59,10 +59,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _train(args: argparse.Namespace) -> int:
     from dexforce_core.learn.runs import train_policy
-    from dexforce_core.recording import RecordingReader
+    from dexforce_core.recording import read_meta
 
     paths = sorted((args.data_dir / args.task).glob("rep-*.mcap"))
-    paths = [p for p in paths if RecordingReader(p).meta.success == "success"][: args.limit]
+    paths = [p for p in paths if read_meta(p).success == "success"][: args.limit]
     run = args.run or f"{args.task}-{args.observation}-{args.action}"
     summary = run_with_bar(
         f"train {run}",

@@ -23,7 +23,7 @@ from dexforce_core.learn.policy import DiffusionPolicyCfg
 from dexforce_core.learn.rollout import policy_rollout
 from dexforce_core.learn.train import TrainCfg, train
 from dexforce_core.pipeline.files import new_id, recording_path, write_episode
-from dexforce_core.recording import RecordingReader
+from dexforce_core.recording import read_meta
 from dexforce_core.tasks import TaskEnv
 from dexforce_core.validate import choice
 
@@ -68,7 +68,7 @@ def train_policy(
     `goal=False` hides the task's goal marker from state observations."""
     choice("model size", size, SIZES)
     progress = progress or _noop
-    metas = [RecordingReader(p).meta for p in recordings]
+    metas = [read_meta(p) for p in recordings]
     skipped = [
         Path(p).name for p, m in zip(recordings, metas, strict=True) if m.success != "success"
     ]

@@ -12,7 +12,7 @@ from dexforce_core.recording.events import Annotation
 from dexforce_core.recording.frame import Frame
 from dexforce_core.recording.meta import OUTCOMES, STAGES, RecordingMeta
 from dexforce_core.recording.paths import recording_id_from_path
-from dexforce_core.recording.reader import RecordingReader
+from dexforce_core.recording.reader import RecordingReader, read_meta
 from dexforce_core.recording.salvage import salvage, salvage_dir
 from dexforce_core.recording.writer import RecordingWriter
 
@@ -25,6 +25,7 @@ __all__ = [
     "RecordingReader",
     "RecordingWriter",
     "annotate",
+    "read_meta",
     "recording_id_from_path",
     "salvage",
     "salvage_dir",

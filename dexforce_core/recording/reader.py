@@ -224,6 +224,12 @@ class RecordingReader:
         return FrameLayout.of_arrays(arrays, self.meta.fingers, self.joint_names)
 
 
+def read_meta(path: Path | str) -> RecordingMeta:
+    """The metadata of the recording at `path` (opens and closes the file)."""
+    with RecordingReader(path) as reader:
+        return reader.meta
+
+
 def _freeze(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     for a in arrays.values():
         a.flags.writeable = False
