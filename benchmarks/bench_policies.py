@@ -6,7 +6,7 @@
 -> 30 closed-loop rollouts each from fixed seeds -> counts, Fisher's test vs `state`,
 a plot, and the wall time of each step. Last line: JSON.
 
-    python benchmarks/bench_policies.py [--data-dir DIR] [--demos 50] [--epochs 60] [--n 30]
+    python benchmarks/bench_policies.py [--data-dir DIR] [--demos 50] [--epochs 150] [--n 30]
         [--no-goal]
 """
 
@@ -32,7 +32,7 @@ def main() -> None:
     ap.add_argument("--data-dir", type=Path, default=Path("recordings/bench_policies"))
     ap.add_argument("--task", default="slide_cube")
     ap.add_argument("--demos", type=int, default=50)
-    ap.add_argument("--epochs", type=int, default=60)
+    ap.add_argument("--epochs", type=int, default=150)
     ap.add_argument("--n", type=int, default=30)
     ap.add_argument("--size", default="small")
     ap.add_argument(

@@ -72,6 +72,11 @@ class TrainingPanel:
         self.action = gui.add_dropdown(
             "Action", variants("action"), initial_value=defaults["action"]
         )
+        self.goal = gui.add_checkbox(
+            "Observe goal",
+            bool(TrainParams.model_fields["goal"].default),
+            hint="state observations include the task's goal marker, as the wrist image does",
+        )
         self.epochs = gui.add_number("Epochs", 100, min=1, max=100_000, step=1)
         self.train_buttons = gui.add_button_group("Training", ("train", "cancel"))
         self.train_progress = JobProgress(server)
@@ -98,6 +103,7 @@ class TrainingPanel:
             "observation": str(self.observation.value),
             "action": str(self.action.value),
             "epochs": int(self.epochs.value),
+            "goal": bool(self.goal.value),
             "run": run,
         }
         try:

@@ -14,9 +14,10 @@ import numpy as np
 from tqdm import tqdm
 
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
+from dexforce_core.errors import ConfigError
 from dexforce_core.pipeline.episodes import kinesthetic_demo, replay_targets
 from dexforce_core.pipeline.sweep import sweep_arrays
-from dexforce_core.tasks import TaskEnv, task_names
+from dexforce_core.tasks import TaskEnv, get_task, task_names
 
 
 def task_row(
@@ -67,7 +68,16 @@ def run(
     tasks: list[str] | None = None,
     n: int | None = None,
     n_sweep: int | None = None,
+    variant: str = "default",
 ) -> dict:
+    """Rows for `tasks` (all by default); with a `variant` other than default, the rows of
+    the tasks that have it, keyed `task/variant` (a ConfigError when none has it)."""
     n = n or (2 if quick else 30)
     n_sweep = n_sweep if n_sweep is not None else (0 if quick else 5)
-    return {task: task_row(task, n, n_sweep) for task in (tasks or task_names())}
+    names = tasks or task_names()
+    if variant != "default":
+        names = [t for t in names if variant in get_task(t).info.variants]
+        if not names:
+            raise ConfigError(f"no benchmarked task has the variant {variant!r}")
+        return {f"{t}/{variant}": task_row(t, n, n_sweep, variant) for t in names}
+    return {task: task_row(task, n, n_sweep) for task in names}

@@ -25,6 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, help="bench tasks: demos per task (default 30)")
     p.add_argument("--n-sweep", type=int, help="bench tasks: demos swept per task (default 5)")
     p.add_argument("--plot", type=Path, help="bench tasks: also draw the k_f ranges to this PNG")
+    p.add_argument(
+        "--variant", help="bench tasks: this task variant (e.g. ood) for the tasks that have it"
+    )
     p.set_defaults(func=_run)
 
 
@@ -35,7 +38,12 @@ def _run(args: argparse.Namespace) -> int:
         kwargs.update(
             {
                 k: v
-                for k, v in (("tasks", args.tasks), ("n", args.n), ("n_sweep", args.n_sweep))
+                for k, v in (
+                    ("tasks", args.tasks),
+                    ("n", args.n),
+                    ("n_sweep", args.n_sweep),
+                    ("variant", args.variant),
+                )
                 if v is not None
             }
         )

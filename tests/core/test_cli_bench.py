@@ -59,3 +59,16 @@ def test_bench_recording_quick_prints_json():
     )
     result = json.loads(out.stdout.strip().splitlines()[-1])
     assert result["frames"] == 900 and result["seek_p95_ms"] > 0
+
+
+def test_bench_tasks_runs_a_variant_only_where_a_task_has_it():
+    import pytest
+
+    from dexforce_core.bench.tasks import run
+    from dexforce_core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="variant 'ood'"):
+        run(quick=True, tasks=["slide_cube"], variant="ood")
+    rows = run(quick=True, tasks=["slide_cube", "unscrew_nut"], n=1, variant="ood")
+    assert list(rows) == ["unscrew_nut/ood"]
+    assert rows["unscrew_nut/ood"]["n"] == 1 and 0 <= rows["unscrew_nut/ood"]["demo_success"] <= 1

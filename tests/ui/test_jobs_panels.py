@@ -73,7 +73,9 @@ def test_train_panel_shows_loss_eta_and_the_failure(studio_factory):
     studio = studio_factory(kinds)
     panel = studio.training
     panel.epochs.value = 4
+    panel.goal.value = False
     job = panel.train()
+    assert job.params["epochs"] == 4 and job.params["goal"] is False  # the form's values
     eventually(lambda: panel.loss_chart is not None, timeout=30, what="a loss curve")
     eventually(lambda: "ETA" in panel.train_progress.status.content or panel._job.done, what="ETA")
     job = studio.services.jobs.wait(job.id, timeout=30)
