@@ -60,7 +60,7 @@ class PolicyActor:
 def policy_rollout(
     env: TaskEnv, policy: DiffusionPolicy, cfg: DatasetCfg, seed: int, extra_s: float = 1.0
 ) -> Episode:
-    """Reset the task from `seed`, run the policy for the task's duration + `extra_s`,
+    """Reset the task from `seed`, run the policy for the episode's length + `extra_s`,
     and judge the outcome. Divergence ends the rollout as a failure with the reason."""
     env.reset(seed=seed)
     ctl = env.use_impedance()
@@ -69,7 +69,7 @@ def policy_rollout(
     actor = PolicyActor(policy, cfg, len(env.info.fingers), seed)
     obj = primary_object(env.info.name)
     goal = env.task.goal(env.init)
-    n_steps = int(round((env.info.duration_s + extra_s) * 30 / cfg.stride))
+    n_steps = int(round((env.task.episode_s(env.init) + extra_s) * 30 / cfg.stride))
     try:
         for _ in range(n_steps):
             sensed = env.sense()

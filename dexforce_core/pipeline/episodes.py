@@ -108,7 +108,7 @@ def kinesthetic_demo(env: TaskEnv, seed: int, *, init: dict | None = None) -> Ep
     path = smooth_path(env.task.script(init, env.tips(), rng))
     op = env.use_operator()
     frames = FrameCollector(env)
-    n = int(round(env.info.duration_s / env.frame_dt))
+    n = int(round(env.task.episode_s(init) / env.frame_dt))
     try:
         for _ in range(n):
             frames.add(operator=op.hand_points(env.data))

@@ -83,6 +83,12 @@ class Task(abc.ABC):
     object_names: tuple[str, ...] = ()
     """Free bodies whose poses are recorded on /objects."""
 
+    def episode_s(self, init: dict) -> float:
+        """How long an episode from `init` lasts, s: the scripted demo's length (replays
+        follow the recording; rollouts get a margin on top). `info.duration_s` unless a
+        configuration needs more time (e.g. more turns of a nut)."""
+        return self.info.duration_s
+
     def goal(self, init: dict) -> np.ndarray | None:
         """Position (3,) m, world, of the goal marker drawn in the scene for `init`, or None
         when the task has none. The wrist image shows the marker; state observations carry

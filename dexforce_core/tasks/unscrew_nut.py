@@ -235,15 +235,22 @@ class UnscrewNut(Task):
             f"nut unscrewed but not held (lift {lift * 1000:.0f} mm, touching {sorted(touching)})",
         )
 
+    def episode_s(self, init: dict) -> float:
+        """12 s, or longer when more strokes are needed (the `ood` turns) than fit at the
+        operator's pace."""
+        n = len(_strokes(init["screwed_deg"]))
+        return max(
+            self.info.duration_s, START_S + APPROACH_S + n * (STROKE_S + REGRASP_S) + FINAL_S
+        )
+
     def script(self, init: dict, tips0: np.ndarray, rng: np.random.Generator) -> list[Waypoint]:
         """Strokes of the pinch from flat angle -30 to +30 deg (the first from the nearest
-        flat), re-grasping between them, until the nut is 20 deg past the thread's end
-        (faster when many turns must fit the episode); near the end a firmer pinch on the
-        flats at -30 deg lifts it."""
+        flat), re-grasping between them, until the nut is 20 deg past the thread's end; near
+        the end a firmer pinch on the flats at -30 deg lifts it."""
         squeeze = float(rng.uniform(0.0018, 0.0024))
         strokes = _strokes(init["screwed_deg"])
-        t_final = self.info.duration_s - FINAL_S
-        pace = min(1.0, (t_final - START_S - APPROACH_S) / (len(strokes) * (STROKE_S + REGRASP_S)))
+        duration = self.episode_s(init)
+        t_final = duration - FINAL_S
         phi0 = strokes[0][0]
         wps = [
             Waypoint(0.0, tips0),
@@ -251,8 +258,8 @@ class UnscrewNut(Task):
         ]
         t = START_S + APPROACH_S
         for phi0, phi1 in strokes:
-            wps += _stroke(phi0, phi1, squeeze, t, pace)
-            wps += _regrasp(wps[-1].t, _drift(phi0, phi1), pace)
+            wps += _stroke(phi0, phi1, squeeze, t)
+            wps += _regrasp(wps[-1].t, _drift(phi0, phi1))
             t = wps[-1].t
         hold = _pinch(STROKE_START, R_FLAT + TIP_RADIUS - HOLD_SQUEEZE * squeeze, 0.0, GRASP_Z)
         lift = np.array([0, 0, LIFT])
@@ -261,7 +268,7 @@ class UnscrewNut(Task):
             Waypoint(t_final + 0.2, hold),
             Waypoint(t_final + 0.4, hold),
             Waypoint(t_final + 1.2, hold + lift),
-            Waypoint(self.info.duration_s, hold + lift),
+            Waypoint(duration, hold + lift),
         ]
 
 
@@ -285,22 +292,21 @@ def _pinch(phi_deg: float, radius: float, s: float, z: float) -> np.ndarray:
     return np.stack([c + radius * n + s * e, c - radius * n - s * e])
 
 
-def _stroke(phi0: float, phi1: float, squeeze: float, t: float, pace: float) -> list[Waypoint]:
-    """One twist from flat angle phi0 to phi1 (deg), starting at time t (durations scaled
-    by pace): touch, squeeze and roll the pinch along with the nut (the contact drifts
-    along the flat by r * angle)."""
+def _stroke(phi0: float, phi1: float, squeeze: float, t: float) -> list[Waypoint]:
+    """One twist from flat angle phi0 to phi1 (deg), starting at time t: touch, squeeze
+    and roll the pinch along with the nut (the contact drifts along the flat by r * angle)."""
     s0 = -_drift(phi0, phi1)
     press = R_FLAT + TIP_RADIUS - squeeze
     wps = [
         Waypoint(t, _pinch(phi0, CLEAR, s0, GRASP_Z)),
-        Waypoint(t + 0.2 * pace, _pinch(phi0, press, s0, GRASP_Z)),
+        Waypoint(t + 0.2, _pinch(phi0, press, s0, GRASP_Z)),
     ]
-    t += (STROKE_S - TWIST_S) * pace
+    t += STROKE_S - TWIST_S
     steps = max(2, int(np.ceil((phi1 - phi0) / 10.0)))
     for k in range(1, steps + 1):
         phi = phi0 + (phi1 - phi0) * k / steps
         s = s0 - TIP_RADIUS * np.radians(phi - phi0)
-        wps.append(Waypoint(t + TWIST_S * pace * k / steps, _pinch(phi, press, s, GRASP_Z)))
+        wps.append(Waypoint(t + TWIST_S * k / steps, _pinch(phi, press, s, GRASP_Z)))
     return wps
 
 
@@ -309,11 +315,11 @@ def _drift(phi0: float, phi1: float) -> float:
     return -0.5 * TIP_RADIUS * np.radians(phi1 - phi0)
 
 
-def _regrasp(t: float, s_end: float, pace: float) -> list[Waypoint]:
+def _regrasp(t: float, s_end: float) -> list[Waypoint]:
     """Let go at the stroke's end straight off the flats (sliding along them would turn
     the nut back) and swing back round the corners to its start."""
     mid = 0.5 * (STROKE_START + STROKE_END)
-    dt = REGRASP_S * pace
+    dt = REGRASP_S
     return [
         Waypoint(t + 0.27 * dt, _pinch(STROKE_END, CLEAR, s_end, GRASP_Z)),
         Waypoint(t + 0.64 * dt, _pinch(mid, CLEAR + 0.002, 0.0, GRASP_Z)),

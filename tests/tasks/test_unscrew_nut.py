@@ -6,6 +6,7 @@ import pytest
 from force_checks import demo_and_replays
 
 from dexforce_core.tasks import TaskEnv, get_task
+from dexforce_core.tasks import unscrew_nut as un
 from dexforce_core.tasks.unscrew_nut import PITCH
 
 
@@ -33,6 +34,25 @@ def test_variants_sample_their_ranges():
     for variant, (lo, hi) in (("default", (0, 360)), ("ood", (360, 900))):
         degs = [task.sample(np.random.default_rng(s), variant)["screwed_deg"] for s in range(40)]
         assert lo <= min(degs) and max(degs) <= hi and max(degs) - min(degs) > 0.5 * (hi - lo)
+
+
+def test_more_turns_get_a_longer_episode_at_the_same_pace():
+    task = get_task("unscrew_nut")
+    tips0 = np.zeros((2, 3))
+    lengths = {}
+    for deg in (300.0, 880.0):
+        init = {"screwed_deg": deg}
+        wps = task.script(init, tips0, np.random.default_rng(0))
+        assert wps[-1].t == pytest.approx(task.episode_s(init))
+        lengths[deg] = task.episode_s(init)
+        # every stroke + regrasp takes its full time however many there are
+        strokes_end = (
+            un.START_S + un.APPROACH_S + len(un._strokes(deg)) * (un.STROKE_S + un.REGRASP_S)
+        )
+        assert wps[-6].t == pytest.approx(strokes_end)
+        assert np.all(np.diff([w.t for w in wps]) > -1e-9)
+    assert lengths[300.0] == task.info.duration_s
+    assert lengths[880.0] > lengths[300.0] + 10  # ~9 more strokes of 1.35 s
 
 
 def test_thread_couples_turn_and_lift_by_the_pitch(env):
