@@ -38,7 +38,7 @@ def outcome_bars(
         ax.tick_params(axis="x", labelrotation=20)
         for tick in ax.get_xticklabels():
             tick.set_horizontalalignment("right")
-    ax.set_ylim(0, 1.15)
+    ax.set_ylim(0, 1.24)  # room for the counts and, above them, the legend
     ax.set_ylabel("fraction of rollouts")
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=7, ncols=3, frameon=False)
