@@ -75,9 +75,9 @@ def run(
     n = n or (2 if quick else 30)
     n_sweep = n_sweep if n_sweep is not None else (0 if quick else 5)
     names = tasks or task_names()
-    if variant != "default":
-        names = [t for t in names if variant in get_task(t).info.variants]
-        if not names:
-            raise ConfigError(f"no benchmarked task has the variant {variant!r}")
-        return {f"{t}/{variant}": task_row(t, n, n_sweep, variant) for t in names}
-    return {task: task_row(task, n, n_sweep) for task in names}
+    if variant == "default":
+        return {task: task_row(task, n, n_sweep) for task in names}
+    names = [t for t in names if variant in get_task(t).info.variants]
+    if not names:
+        raise ConfigError(f"no benchmarked task has the variant {variant!r}")
+    return {f"{t}/{variant}": task_row(t, n, n_sweep, variant) for t in names}

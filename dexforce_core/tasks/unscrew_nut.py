@@ -319,9 +319,8 @@ def _regrasp(t: float, s_end: float) -> list[Waypoint]:
     """Let go at the stroke's end straight off the flats (sliding along them would turn
     the nut back) and swing back round the corners to its start."""
     mid = 0.5 * (STROKE_START + STROKE_END)
-    dt = REGRASP_S
     return [
-        Waypoint(t + 0.27 * dt, _pinch(STROKE_END, CLEAR, s_end, GRASP_Z)),
-        Waypoint(t + 0.64 * dt, _pinch(mid, CLEAR + 0.002, 0.0, GRASP_Z)),
-        Waypoint(t + dt, _pinch(STROKE_START, CLEAR, 0.0, GRASP_Z)),
+        Waypoint(t + 0.27 * REGRASP_S, _pinch(STROKE_END, CLEAR, s_end, GRASP_Z)),
+        Waypoint(t + 0.64 * REGRASP_S, _pinch(mid, CLEAR + 0.002, 0.0, GRASP_Z)),
+        Waypoint(t + REGRASP_S, _pinch(STROKE_START, CLEAR, 0.0, GRASP_Z)),
     ]
