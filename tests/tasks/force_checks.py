@@ -1,6 +1,7 @@
-"""The check every task shares: a scripted demo succeeds with a person's forces, its
-force-informed replay succeeds within the torque limits, and its x_o replay is returned
-for the task's own assertion (the motion without the forces)."""
+"""The checks every task shares: seeded resets are deterministic and step cleanly; a
+scripted demo succeeds with a person's forces, its force-informed replay succeeds within
+the torque limits, and its x_o replay is returned for the task's own assertion (the
+motion without the forces)."""
 
 import numpy as np
 
@@ -22,3 +23,19 @@ def demo_and_replays(
     assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
     xo = replay_targets(env, demo.init, x_o)
     return demo, xf, xo
+
+
+def check_seeded_reset(env: TaskEnv, obj: str) -> None:
+    """Seed 7 twice gives the same configuration and `obj` pose, seed 8 another; ten frames
+    under impedance stay finite, and the untouched task is a failure."""
+    a = env.reset(seed=7)
+    pose_a = np.concatenate(env.object_poses()[obj])
+    assert env.reset(seed=7) == a
+    np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()[obj]))
+    assert env.reset(seed=8) != a
+    assert not np.allclose(pose_a, np.concatenate(env.object_poses()[obj]))
+    env.use_impedance()
+    for _ in range(10):
+        env.step_frame()
+    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
+    assert env.outcome().label == "failure"

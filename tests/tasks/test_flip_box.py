@@ -4,7 +4,7 @@ paper's claim on one demo per variant (x_f replays tip the box, x_o replays do n
 import mujoco
 import numpy as np
 import pytest
-from force_checks import demo_and_replays
+from force_checks import check_seeded_reset, demo_and_replays
 
 from dexforce_core.tasks import TaskEnv
 from dexforce_core.tasks.flip_box import PLATE, SIZE
@@ -30,18 +30,7 @@ def test_heavy_box_is_100_g_heavier():
 
 
 def test_seeded_reset_is_deterministic_and_steps(env):
-    a = env.reset(seed=7)
-    pose_a = np.concatenate(env.object_poses()["box"])
-    b = env.reset(seed=7)
-    np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()["box"]))
-    assert a == b
-    assert env.reset(seed=8) != a
-    assert not np.allclose(pose_a, np.concatenate(env.object_poses()["box"]))
-    env.use_impedance()
-    for _ in range(10):
-        env.step_frame()
-    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
-    assert env.outcome().label == "failure"  # untouched: the box still stands
+    check_seeded_reset(env, "box")  # untouched, the box still stands: a failure
 
 
 def test_outcome_criteria(env):

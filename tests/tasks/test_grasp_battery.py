@@ -2,9 +2,8 @@
 one demo (the x_f replay lifts the battery, the x_o replay does not squeeze it)."""
 
 import mujoco
-import numpy as np
 import pytest
-from force_checks import demo_and_replays
+from force_checks import check_seeded_reset, demo_and_replays
 
 from dexforce_core.tasks import TaskEnv
 from dexforce_core.tasks.grasp_battery import RADIUS
@@ -24,16 +23,7 @@ def _place(env, pos):
 
 def test_seeded_reset_is_deterministic_and_steps(env):
     assert env.info.image_size == 256 and env.info.fingers == ("ff", "th")
-    a = env.reset(seed=7)
-    pose_a = np.concatenate(env.object_poses()["battery"])
-    assert env.reset(seed=7) == a
-    np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()["battery"]))
-    assert env.reset(seed=8) != a
-    env.use_impedance()
-    for _ in range(10):
-        env.step_frame()
-    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
-    assert env.outcome().label == "failure"  # untouched
+    check_seeded_reset(env, "battery")
 
 
 def test_outcome_criteria(env):

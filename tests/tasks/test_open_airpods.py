@@ -6,7 +6,7 @@ falls shut)."""
 import mujoco
 import numpy as np
 import pytest
-from force_checks import demo_and_replays
+from force_checks import check_seeded_reset, demo_and_replays
 
 from dexforce_core.control import force_informed_targets
 from dexforce_core.pipeline import replay_targets
@@ -59,15 +59,7 @@ def test_seeded_reset_is_deterministic_and_steps(env):
     a = env.reset(seed=7)
     # The resting thumb clears the case: it settles where it was sampled.
     np.testing.assert_allclose(env.object_poses()["case"][0][:2], a["case_xy"], atol=5e-4)
-    pose_a = np.concatenate(env.object_poses()["case"])
-    assert env.reset(seed=7) == a
-    np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()["case"]))
-    assert env.reset(seed=8) != a
-    env.use_impedance()
-    for _ in range(10):
-        env.step_frame()
-    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
-    assert env.outcome().label == "failure"  # untouched, shut
+    check_seeded_reset(env, "case")  # untouched, the lid stays shut: a failure
 
 
 def test_demo_xf_replay_opens_and_xo_replay_does_not(env):

@@ -4,7 +4,7 @@ one demo (the x_f replay rolls the block, the x_o replay does not)."""
 import mujoco
 import numpy as np
 import pytest
-from force_checks import demo_and_replays
+from force_checks import check_seeded_reset, demo_and_replays
 
 from dexforce_core.tasks import TaskEnv
 from dexforce_core.tasks.reorient_smiley import HALF, MAT
@@ -24,18 +24,7 @@ def _pose(env, pos, quat):
 
 
 def test_seeded_reset_is_deterministic_and_steps(env):
-    a = env.reset(seed=7)
-    pose_a = np.concatenate(env.object_poses()["smiley"])
-    b = env.reset(seed=7)
-    np.testing.assert_array_equal(pose_a, np.concatenate(env.object_poses()["smiley"]))
-    assert a == b
-    assert env.reset(seed=8) != a
-    assert not np.allclose(pose_a, np.concatenate(env.object_poses()["smiley"]))
-    env.use_impedance()
-    for _ in range(10):
-        env.step_frame()
-    assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
-    assert env.outcome().label == "failure"  # untouched: the smiley still faces away
+    check_seeded_reset(env, "smiley")  # untouched, the smiley still faces away: a failure
 
 
 def test_outcome_criteria(env):
