@@ -3,15 +3,20 @@ import subprocess
 import sys
 
 
-def test_bench_sim_prints_json_last_line():
+def _bench_quick(name: str, timeout: float) -> dict:
+    """Run `dexforce bench NAME --quick` in a process; the JSON on its last line."""
     out = subprocess.run(
-        [sys.executable, "-m", "dexforce_core.cli", "bench", "sim", "--quick"],
+        [sys.executable, "-m", "dexforce_core.cli", "bench", name, "--quick"],
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=timeout,
         check=True,
     )
-    result = json.loads(out.stdout.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_bench_sim_prints_json_last_line():
+    result = _bench_quick("sim", timeout=120)
     assert result["raw_step_hz"] > 0 and result["impedance_step_hz"] > 0
     assert 0 < result["ratio"] < 2
 
@@ -50,14 +55,7 @@ def test_console_entry_lists_every_command():
 
 
 def test_bench_recording_quick_prints_json():
-    out = subprocess.run(
-        [sys.executable, "-m", "dexforce_core.cli", "bench", "recording", "--quick"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=True,
-    )
-    result = json.loads(out.stdout.strip().splitlines()[-1])
+    result = _bench_quick("recording", timeout=300)
     assert result["frames"] == 900 and result["seek_p95_ms"] > 0
 
 
