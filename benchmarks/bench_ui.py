@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+REPO = Path(__file__).resolve().parents[1]
+
 TASK = "slide_cube"
 
 
@@ -103,7 +105,8 @@ def updates_per_s(probe, seconds: float, during=None) -> float:
 
 def run(minutes: float) -> dict:
     from studio_ui.app import standalone_studio
-    from studio_ui.probe import ViserProbe
+    sys.path.insert(0, str(REPO / "tests" / "ui"))  # the test suite's websocket client
+    from viser_probe import ViserProbe
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()

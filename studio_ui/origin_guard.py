@@ -9,8 +9,8 @@ a loopback http(s) origin, before viser sends it anything. Clients that send no 
 (not browsers) are let in: they are not driven by a web page.
 
 viser has no hook for this, so the guard is put first in its websocket server's
-connect callbacks (private attributes, checked by tests/ui/test_origin_guard.py), from
-the event loop, and connections accepted before it was installed are checked too.
+connect callbacks (private attributes, named and checked in `viser_private`), from the
+event loop, and connections accepted before it was installed are checked too.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from urllib.parse import urlsplit
 import viser
 
 from server.settings import is_loopback
+from studio_ui import viser_private
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +44,9 @@ def allowed(headers: Mapping[str, str]) -> bool:
 
 
 def install_origin_guard(server: viser.ViserServer) -> None:
-    """Install the guard on `server` (see the module docstring); blocks until it is active."""
+    """Install the guard on `server` (see the module docstring); blocks until it is active.
+    Raises `viser_private.ViserChangedError` when viser's internals moved."""
+    viser_private.check(server)
     ws = server._websock_server
 
     async def check(raw) -> None:

@@ -170,4 +170,5 @@ def _place(handle: viser.SceneNodeHandle, position: np.ndarray | None, show: boo
 def _node_names(server: viser.ViserServer) -> list[str]:
     # viser has no public listing of scene nodes; this is how the mjviser scene's own
     # nodes are found, so a model change can remove them (mjviser has no teardown).
+    # The attribute is checked at start-up, see `viser_private`.
     return list(server.scene._handle_from_node_name)

@@ -20,7 +20,7 @@ from dexforce_core.tasks import TaskEnv
 from server.job_kinds import JobKinds
 from studio_ui import Studio
 from studio_ui.app import standalone_studio
-from studio_ui.probe import ViserProbe
+from viser_probe import ViserProbe
 
 
 @pytest.fixture(scope="session")

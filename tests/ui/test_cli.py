@@ -9,7 +9,7 @@ from fastapi.testclient import TestClient
 from server.settings import Settings
 from studio_ui.app import create_studio_app
 from studio_ui.cli import register
-from studio_ui.probe import ViserProbe
+from viser_probe import ViserProbe
 
 
 def test_studio_command_arguments():

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 import viser
 
+from studio_ui import viser_private
 from studio_ui.origin_guard import allowed, install_origin_guard
-from studio_ui.probe import ViserProbe
+from viser_probe import ViserProbe
 
 
 @pytest.fixture
@@ -52,3 +53,14 @@ def test_connections_made_before_the_guard_are_checked(bare_server):
         install_origin_guard(bare_server)
         with pytest.raises(ConnectionError, match="1008"):
             early.wait_for(lambda m: False, timeout=5)
+
+
+def test_viser_internals_the_studio_relies_on_are_there(bare_server):
+    viser_private.check(bare_server)  # the pinned viser has them all
+
+
+def test_a_viser_without_them_is_refused_with_a_clear_message(bare_server, monkeypatch):
+    monkeypatch.delattr(type(bare_server._websock_server), "_client_connect_cb", raising=False)
+    monkeypatch.delattr(bare_server._websock_server, "_client_connect_cb", raising=False)
+    with pytest.raises(viser_private.ViserChangedError, match="_client_connect_cb.*viser>=1.1"):
+        install_origin_guard(bare_server)

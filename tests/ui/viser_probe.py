@@ -3,7 +3,8 @@
 It speaks viser's wire protocol the way the browser does -- it sends GUI updates and
 gizmo drags as client messages and decodes every window the server sends back,
 timestamping each message on arrival -- so tests and `benchmarks/bench_ui.py` can
-drive the page and measure it without a browser. Not used by the studio itself.
+drive the page and measure it without a browser. A test tool: it is not shipped with the
+studio (it lives beside the tests, and `benchmarks/bench_ui.py` borrows it).
 """
 
 from __future__ import annotations
