@@ -17,6 +17,7 @@ from pathlib import Path
 
 from dexforce_core.learn.runs import evaluate, train_policy
 from dexforce_core.pipeline import collect, replay
+from dexforce_core.recording import catalog
 from dexforce_core.report import Counts, compare_to_baseline, outcome_bars
 
 VARIANTS = [
@@ -47,7 +48,7 @@ def main() -> None:
     args = ap.parse_args()
     timings, out = {}, {}
     t0 = time.perf_counter()
-    paths = sorted(str(p) for p in (args.data_dir / args.task).glob("rep-*.mcap"))
+    paths = [str(p) for p in catalog.find(args.data_dir, args.task, stage="replay")]
     if not paths:  # make the data once; a rerun trains and evaluates on the same demos
         demos = collect(args.task, args.demos, 0, args.data_dir)
         pairs = zip(demos["recordings"], demos["outcomes"], strict=True)

@@ -55,3 +55,17 @@ def choice(name: str, value: str, allowed: Iterable[str]) -> str:
     if value not in allowed:
         raise ConfigError(f"unknown {name} {value!r}; allowed: {', '.join(allowed)}")
     return value
+
+
+def check_int(name: str, value: object, *, lo: int | None = None, hi: int | None = None) -> int:
+    """Return `value` if it is an int within [lo, hi], else raise ConfigError naming it.
+
+    `True` and `False` are refused: a bool is an int to Python, never a count or a seed."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"{name} must be an integer, got {value!r}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        bounds = " and ".join(
+            text for text, b in ((f">= {lo}", lo), (f"<= {hi}", hi)) if b is not None
+        )
+        raise ConfigError(f"{name}={value} is out of range; allowed: {bounds}")
+    return value

@@ -1,9 +1,9 @@
 """Job kinds: a typed parameter model, the function that runs, and how to call it.
 
 A `JobKind` turns validated parameters into the keyword arguments of a library
-function named by import path (resolved inside the worker, so `train`/`evaluate`
-are registered now and run once `dexforce_core.learn` provides them; until then
-such a job fails with "... is not available in this installation").
+function named by import path, resolved inside the worker (so the API process never
+imports torch); a path this installation cannot import fails the job with "... is not
+available in this installation".
 
 Keyword arguments each built-in kind passes (every function also gets `progress`);
 `out_dir` is the data dir, under which recordings go to `<task>/<id>.mcap` (where the
@@ -25,12 +25,14 @@ import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
-from dexforce_core.control import K_F_DEFAULT, K_F_RANGE, check_k_f
+from dexforce_core.constants import K_F_DEFAULT
+from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
+from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
 from server.paths import NAME_PATTERN, existing_recording, policy_dir
 
 log = logging.getLogger(__name__)
@@ -107,7 +109,7 @@ class ReplayParams(_Params):
 
     recording: RecordingRef
     k_f: KF = K_F_DEFAULT
-    targets: Literal["force_informed", "observed"] = "force_informed"
+    targets: TargetKind = "force_informed"
     images: bool = False
 
 
@@ -123,15 +125,13 @@ class TrainParams(_Params):
 
     task: TaskName
     recordings: list[Name] | None = Field(None, max_length=10_000)
-    observation: Literal["rgb_ft", "rgb_contact", "rgb", "state_ft", "state_contact", "state"] = (
-        "state_ft"
-    )
-    action: Literal["force_informed", "observed"] = "force_informed"
+    observation: Observation = "state_ft"
+    action: Action = "force_informed"
     epochs: int = Field(100, ge=1, le=100_000)
     seed: Seed = 0
     run: Name | None = Field(None, description="policy run name; new one when omitted")
     resume: bool = False
-    size: Literal["tiny", "small", "paper"] = Field(
+    size: ModelSize = Field(
         "small",
         description="U-Net widths: tiny (tests), small (64/128/256, CPU), paper (256/512/1024)",
     )

@@ -12,12 +12,13 @@ import sqlite3
 import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 DB_NAME = "studio.sqlite"
 """The job database's file name inside the data dir."""
-STATES = ("queued", "running", "succeeded", "failed", "cancelled", "interrupted")
-ACTIVE_STATES = ("queued", "running")
+JobState = Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
+STATES: tuple[JobState, ...] = get_args(JobState)
+ACTIVE_STATES: tuple[JobState, ...] = ("queued", "running")
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -55,7 +56,7 @@ class JobRecord:
     id: str
     kind: str
     params: dict[str, Any]
-    state: str
+    state: JobState
     created: float
     progress: float = 0.0
     message: str = ""

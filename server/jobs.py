@@ -22,10 +22,11 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from dexforce_core.errors import ConfigError, DexForceError, NotFoundError
-from server.executor import Executor, LocalExecutor, WorkerEvent
+from dexforce_core.recording.paths import SUFFIX
+from server.executor import EventSink, Executor, LocalExecutor, WorkerEvent
 from server.job_kinds import JobContext, JobKinds, default_kinds
 from server.jobdb import DB_NAME, JobDB, JobRecord
-from server.paths import RECORDING_SUFFIX, relative
+from server.paths import relative
 from server.worker import jsonable
 
 log = logging.getLogger(__name__)
@@ -184,7 +185,7 @@ class JobRunner:
                 continue
             running += 1
 
-    def _sink(self, job_id: str):
+    def _sink(self, job_id: str) -> EventSink:
         def on_event(event: WorkerEvent) -> None:  # called from the executor's thread
             with self._lock:
                 job = self._active.get(job_id)
@@ -247,8 +248,8 @@ class JobRunner:
 
 def _note(rel: str, recordings: list[dict[str, str]], files: list[str]) -> None:
     parts = rel.split("/")
-    if len(parts) == 2 and parts[1].endswith(RECORDING_SUFFIX):
-        ref = {"task": parts[0], "id": parts[1][: -len(RECORDING_SUFFIX)], "path": rel}
+    if len(parts) == 2 and parts[1].endswith(SUFFIX):
+        ref = {"task": parts[0], "id": parts[1][: -len(SUFFIX)], "path": rel}
         if ref not in recordings:
             recordings.append(ref)
     elif rel not in files:

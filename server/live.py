@@ -1,14 +1,14 @@
 """`LiveSession`: one thread owns the live simulation; others send commands, read snapshots.
 
-Threading contract (DESIGN.md, Concurrency): only the session thread touches the
+Threading contract: only the session thread touches the
 adapter's `MjData`. REST routes and UI callbacks call the public methods, which put a
 command on a queue and wait for the thread to run it (errors are re-raised in the
 caller); readers take `snapshot()` (an immutable copy, swapped atomically) or block in
 `wait_snapshot(after_version)` for the next one. While playing, the thread paces
 `adapter.step()` to wall-clock time; while recording, it writes a frame to a
 `RecordingWriter` every 1/rate_hz s of sim time (kinesthetic recordings in
-`<data_dir>/<task>/live-<time>-<hex>.mcap`; a crash leaves a `.partial` that start-up
-salvages).
+`<data_dir>/<task>/<id>.mcap`, ids from `recording.paths.new_id`; a crash leaves a
+`.partial` that start-up salvages).
 
 The task-simulation binding is the `LiveAdapter` protocol below, kept narrow so the task
 suite can provide it (`dexforce_core.tasks` + the operator model):
@@ -41,7 +41,6 @@ import logging
 import queue
 import threading
 import time
-import uuid
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
@@ -52,8 +51,10 @@ import mujoco
 import numpy as np
 
 from dexforce_core.errors import ConfigError, DexForceError
-from dexforce_core.recording import OUTCOMES, Frame, RecordingMeta, RecordingWriter
-from dexforce_core.validate import choice, finite_array
+from dexforce_core.kinds import OUTCOMES, OutcomeLabel
+from dexforce_core.recording import Frame, RecordingMeta, RecordingWriter
+from dexforce_core.recording.paths import new_id
+from dexforce_core.validate import check_int, choice, finite_array
 from server.paths import check_name, recording_path
 
 if TYPE_CHECKING:  # the task suite stays out of the session's imports
@@ -191,8 +192,7 @@ class LiveSession:
 
     def step(self, n: int = 1) -> LiveSnapshot:
         """Advance `n` control steps now (1-1000), as fast as possible; pauses first."""
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
-            raise ConfigError(f"n must be an integer in [1, 1000], got {n!r}")
+        check_int("n", n, lo=1, hi=1000)
         return self._call(self._do_step, n)
 
     def set_operator_goals(self, goals: dict[str, Any]) -> LiveSnapshot:
@@ -210,7 +210,7 @@ class LiveSession:
     def start_recording(self) -> LiveSnapshot:
         return self._call(self._do_start_recording)
 
-    def stop_recording(self, success: str | None = None) -> LiveRecording:
+    def stop_recording(self, success: OutcomeLabel | None = None) -> LiveRecording:
         """Finish the recording, labelled `success` (one of OUTCOMES) if given, else with
         the outcome the task judges now. Raises ConfigError (not recording, bad label)."""
         if success is not None:
@@ -331,8 +331,7 @@ class LiveSession:
 
     def _do_reset(self, task: str, seed: int) -> LiveSnapshot:
         check_name("task", task)
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
-            raise ConfigError(f"seed must be an integer in [0, 2**31), got {seed!r}")
+        check_int("seed", seed, lo=0, hi=2**31 - 1)
         if self._writer is not None:
             self._finish_recording()
         if self._adapter is None and self._factory is not None:
@@ -383,8 +382,7 @@ class LiveSession:
         if self._writer is not None:
             raise ConfigError(f"already recording {self._writer.path.stem}")
         meta = adapter.meta()
-        rec_id = f"live-{time.strftime('%Y%m%d-%H%M%S')}-{uuid.uuid4().hex[:6]}"
-        path = recording_path(self.data_dir, meta.task, rec_id)
+        path = recording_path(self.data_dir, meta.task, new_id(meta.stage, meta.seed))
         path.parent.mkdir(parents=True, exist_ok=True)
         writer = RecordingWriter(
             path, meta, joint_names=adapter.joint_names, scene_xml=adapter.scene_xml()
@@ -394,21 +392,21 @@ class LiveSession:
         self._next_record_t = float(adapter.data.time) + 1.0 / self.rate_hz
         return self._publish()
 
-    def _do_stop_recording(self, success: str | None) -> LiveRecording:
+    def _do_stop_recording(self, success: OutcomeLabel | None) -> LiveRecording:
         if self._writer is None:
             raise ConfigError("not recording")
         recording = self._finish_recording(self._judge(success))
         self._publish()
         return recording
 
-    def _judge(self, success: str | None) -> tuple[str, str]:
+    def _judge(self, success: OutcomeLabel | None) -> tuple[OutcomeLabel, str]:
         """(label, reason) of a recording ending now: `success` if given, else the task's."""
         judged = self._require_adapter().outcome()
         if success is None:
             return judged.label, judged.reason
         return success, f"set by hand (the task judged {judged.label}: {judged.reason})"
 
-    def _finish_recording(self, outcome: tuple[str, str] | None = None) -> LiveRecording:
+    def _finish_recording(self, outcome: tuple[OutcomeLabel, str] | None = None) -> LiveRecording:
         """Close the recording labelled `outcome` (label, reason), else as the task judges."""
         writer, self._writer = self._writer, None
         if writer is None:

@@ -16,26 +16,22 @@ A tick (`step`) is half a 30 Hz frame (`control_dt` = 1/60 s), so the UI gets ab
 snapshots per second while recordings stay at 30 Hz (the session samples them by sim
 time).
 
-`start_script()` (`LiveSession.run_script`) runs the task's scripted operator from the
-current fingertips: the goals then follow `Task.script` per physics step, exactly like
-`kinesthetic_demo`, until the script ends or `set_operator_goals` takes over.
-`outcome()` is the task's judgement of the current state.
+`start_script()` (`LiveSession.run_script`) runs the task's scripted operator
+(`OperatorScript`, as Stage-1 collection does) from the current fingertips until its
+script ends or `set_operator_goals` takes over. Frames and metadata come from
+`TaskEnv.frame` and `TaskEnv.meta`, the path every recording takes.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import mujoco
 import numpy as np
 
-from dexforce_core.control import K_P_DEFAULT, K_V_DEFAULT
 from dexforce_core.errors import ConfigError
 from dexforce_core.hand import JOINT_NAMES
 from dexforce_core.operator import KinestheticOperator
-from dexforce_core.pipeline import smooth_path
 from dexforce_core.recording import Frame, RecordingMeta
-from dexforce_core.tasks import FRAME_HZ, Outcome, TaskEnv, get_task
+from dexforce_core.tasks import OperatorScript, Outcome, TaskEnv, get_task
 
 TICKS_PER_FRAME = 2
 
@@ -51,9 +47,7 @@ class TaskLiveAdapter:
         self._env: TaskEnv | None = None
         self._op: KinestheticOperator | None = None
         self._seed = 0
-        self._script: Callable[[float], np.ndarray] | None = None
-        self._script_end = 0.0
-        self._script_t0 = 0.0
+        self._script: OperatorScript | None = None
 
     # -- the LiveAdapter protocol (session thread) -------------------------------------
 
@@ -105,58 +99,27 @@ class TaskLiveAdapter:
 
     def start_script(self) -> None:
         """Let the task's scripted operator drive the goals from the current fingertips."""
-        env = self._require()
-        rng = np.random.default_rng([self._seed, 1])  # the seeded variation collect uses
-        waypoints = env.task.script(env.init, env.tips(), rng)
-        self._script = smooth_path(waypoints)
-        self._script_end = float(waypoints[-1].t)
-        self._script_t0 = float(env.data.time)
+        self._script = OperatorScript.start(self._require(), self._seed)
 
     def step(self) -> None:
         """Advance half a frame: operator springs + physics every physics step."""
-        env, op = self._require(), self._require_operator()
-        steps = env.steps_per_frame // TICKS_PER_FRAME
-        for _ in range(steps):
-            if self._script is not None:
-                t = env.data.time - self._script_t0
-                op.set_goal(self._script(t))
-                if t > self._script_end:
-                    self._script = None
-            op.apply(env.data)
-            env.sim.step(1)
+        env = self._require()
+        self._require_operator()
+        env.step(env.steps_per_frame // TICKS_PER_FRAME, self._follow_script)
+
+    def _follow_script(self, t: float) -> None:
+        script = self._script
+        if script is not None:
+            self._require_operator().set_goal(script.goal(t))
+            if script.finished(t):
+                self._script = None
 
     def frame(self) -> Frame:
         env, op = self._require(), self._require_operator()
-        s = env.sense()
-        names = env.hand.link_names
-        pos, quat = env.hand.link_poses(env.data)
-        return Frame(
-            t=float(env.data.time),
-            x_o=s["x_o"],
-            f=s["f"],
-            moment=s["moment"],
-            contact=s["contact"],
-            q=s["q"],
-            qd=s["qd"],
-            tau=s["tau"],
-            operator=op.hand_points(env.data),  # grip points, not the goals
-            objects=env.object_poses(),
-            links={n: (pos[i], quat[i]) for i, n in enumerate(names)},
-        )
+        return env.frame(operator=op.hand_points(env.data))  # grip points, not the goals
 
     def meta(self) -> RecordingMeta:
-        env = self._require()
-        return RecordingMeta(
-            task=env.info.name,
-            seed=self._seed,
-            stage="kinesthetic",
-            fingers=tuple(env.info.fingers),
-            rate_hz=FRAME_HZ,
-            timestep=float(env.model.opt.timestep),
-            k_p=K_P_DEFAULT,
-            k_v=K_V_DEFAULT,
-            extra={"init": env.init, "variant": env.variant, "operator": "live"},
-        )
+        return self._require().meta("kinesthetic", self._seed, extra={"operator": "live"})
 
     def scene_xml(self) -> str | None:
         return self._require().scene_xml

@@ -13,10 +13,10 @@ import re
 from pathlib import Path
 
 from dexforce_core.errors import ConfigError, NotFoundError
+from dexforce_core.recording.paths import recording_file
 
 NAME_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
 _NAME_RE = re.compile(NAME_PATTERN)
-RECORDING_SUFFIX = ".mcap"
 POLICIES_DIR = "policies"
 TMP_DIR = ".tmp"
 
@@ -47,7 +47,7 @@ def recording_path(data_dir: Path, task: str, rec_id: str) -> Path:
     """
     check_name("task", task, NotFoundError)
     check_name("recording id", rec_id, NotFoundError)
-    return confine(data_dir, data_dir / task / f"{rec_id}{RECORDING_SUFFIX}")
+    return confine(data_dir, recording_file(data_dir, task, rec_id))
 
 
 def existing_recording(data_dir: Path, task: str, rec_id: str) -> Path:

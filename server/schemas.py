@@ -12,11 +12,10 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from server.jobdb import JobRecord
+from dexforce_core.kinds import OutcomeLabel as Label
+from server.jobdb import JobRecord, JobState
 from server.store import RecordingInfo
 
-Label = Literal["success", "partial", "failure"]
-"""dexforce_core.recording.OUTCOMES (a test checks they agree)."""
 Seconds = Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)]
 
 
@@ -166,7 +165,7 @@ class TargetsOut(BaseModel):
 class JobOut(BaseModel):
     id: str
     kind: str
-    state: Literal["queued", "running", "succeeded", "failed", "cancelled", "interrupted"]
+    state: JobState
     progress: float = Field(ge=0, le=1)
     message: str
     params: dict[str, Any]
@@ -180,7 +179,7 @@ class JobOut(BaseModel):
         return cls(
             id=job.id,
             kind=job.kind,
-            state=job.state,  # type: ignore[arg-type]
+            state=job.state,
             progress=job.progress,
             message=job.message,
             params=job.params,
@@ -239,8 +238,3 @@ class OperatorIn(_In):
 
 class StopRecordingIn(_In):
     success: Label | None = None
-
-
-class RecordingRefOut(BaseModel):
-    task: str
-    id: str

@@ -2,7 +2,7 @@
 
 `build_services(settings)` wires a `RecordingStore`, a `JobRunner` (local worker
 processes unless an executor is given) and a `LiveSession` over one data dir. The
-studio UI (issue 6) receives the same object in-process; neither face owns them.
+studio UI receives the same object in-process; neither face owns them.
 """
 
 from __future__ import annotations

@@ -27,18 +27,24 @@ import numpy as np
 
 from dexforce_core.control import force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, RecordingError
+from dexforce_core.kinds import OutcomeLabel
 from dexforce_core.recording import (
-    OUTCOMES,
     Annotation,
     RecordingMeta,
     RecordingReader,
     annotate,
+    catalog,
     salvage_dir,
+)
+from dexforce_core.recording.paths import (
+    SUFFIX,
+    recording_file,
+    recording_id_from_path,
+    task_files,
 )
 from dexforce_core.validate import finite_float
 from server.paths import (
     POLICIES_DIR,
-    RECORDING_SUFFIX,
     TMP_DIR,
     check_name,
     confine,
@@ -48,7 +54,7 @@ from server.paths import (
 
 log = logging.getLogger(__name__)
 
-LABELS = (*OUTCOMES, "unlabelled")
+LABELS = catalog.LABELS
 FRAME_KEYS = ("x_o", "f", "moment", "contact", "targets", "operator")
 MAX_POINTS = 10_000
 
@@ -72,7 +78,7 @@ class RecordingInfo:
 
     @property
     def label(self) -> str:
-        return self.meta.success or "unlabelled"
+        return catalog.label_of(self.meta)
 
 
 class RecordingStore:
@@ -104,8 +110,7 @@ class RecordingStore:
         `label` is an outcome (success/partial/failure) or "unlabelled". Unreadable
         files are skipped (and logged).
         """
-        if label is not None and label not in LABELS:
-            raise ConfigError(f"unknown label {label!r}; allowed: {', '.join(LABELS)}")
+        catalog.check_filters(stage, label)
         out = []
         for path in self._files(task):
             try:
@@ -113,9 +118,7 @@ class RecordingStore:
             except RecordingError as exc:
                 log.warning("skipping unreadable recording: %s", exc)
                 continue
-            if stage is not None and info.meta.stage != stage:
-                continue
-            if label is None or info.label == label:
+            if catalog.matches(info.meta, stage, label):
                 out.append(info)
         return out
 
@@ -130,8 +133,7 @@ class RecordingStore:
     def paths(self, task: str, stage: str) -> builtins.list[Path]:
         """Paths of the recordings of `task` in `stage` (what training reads)."""
         return [
-            self.data_dir / i.task / f"{i.id}{RECORDING_SUFFIX}"
-            for i in self.list(task=task, stage=stage)
+            recording_file(self.data_dir, i.task, i.id) for i in self.list(task=task, stage=stage)
         ]
 
     def reader(self, task: str, rec_id: str) -> RecordingReader:
@@ -218,7 +220,7 @@ class RecordingStore:
         self,
         task: str,
         rec_id: str,
-        success: str | None = None,
+        success: OutcomeLabel | None = None,
         notes: str | None = None,
         trim: tuple[float, float] | None = None,
         events: Sequence[Annotation] = (),
@@ -243,11 +245,9 @@ class RecordingStore:
         files = []
         for folder in folders:
             if folder.is_dir() and _inside(self.data_dir, folder):
-                files += sorted(
-                    p
-                    for p in folder.glob(f"*{RECORDING_SUFFIX}")
-                    if p.is_file() and _inside(self.data_dir, p)
-                )
+                files += [
+                    p for p in task_files(self.data_dir, folder.name) if _inside(self.data_dir, p)
+                ]
         return files
 
     def _info(self, path: Path) -> RecordingInfo:
@@ -262,7 +262,7 @@ class RecordingStore:
                 t = rec.times
                 info = RecordingInfo(
                     task=path.parent.name,
-                    id=path.name[: -len(RECORDING_SUFFIX)],
+                    id=recording_id_from_path(path),
                     meta=rec.meta,
                     n_frames=len(t),
                     duration=float(t[-1] - t[0]) if len(t) else 0.0,
@@ -319,17 +319,14 @@ class Upload:
     def _destination(self, task: str, rec_id: str | None, filename: str | None) -> Path:
         if rec_id is not None:
             return recording_path(self.store.data_dir, task, rec_id)
-        stem = Path(filename or "").name.removesuffix(RECORDING_SUFFIX)
+        stem = Path(filename or "").name.removesuffix(SUFFIX)
         try:
             dest = recording_path(self.store.data_dir, task, stem)
             if not dest.exists():
                 return dest
         except DexForceError:
             pass
-        return confine(
-            self.store.data_dir,
-            self.store.data_dir / task / f"upload-{uuid.uuid4().hex[:12]}{RECORDING_SUFFIX}",
-        )
+        return recording_path(self.store.data_dir, task, f"upload-{uuid.uuid4().hex[:12]}")
 
 
 def _inside(root: Path, path: Path) -> bool:

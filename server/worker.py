@@ -13,6 +13,8 @@ import logging
 import math
 import os
 import time
+from collections.abc import Callable
+from multiprocessing.connection import Connection
 from pathlib import PurePath
 from typing import Any
 
@@ -24,13 +26,13 @@ PROGRESS_INTERVAL_S = 0.05
 """Progress is sent at most this often (the last one before the end always is)."""
 
 
-def resolve(fn_path: str):
+def resolve(fn_path: str) -> Callable[..., Any]:
     """The callable named `package.module:function`; ImportError/AttributeError if absent."""
     module_name, _, attr = fn_path.partition(":")
     return getattr(importlib.import_module(module_name), attr)
 
 
-def worker_main(conn, fn_path: str, kwargs: dict[str, Any]) -> None:
+def worker_main(conn: Connection, fn_path: str, kwargs: dict[str, Any]) -> None:
     """Process entry: run the job function and send its outcome over `conn`."""
     if hasattr(os, "setpgrp"):
         os.setpgrp()  # lead a process group so cancel also stops the job's own children

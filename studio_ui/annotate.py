@@ -61,12 +61,13 @@ class AnnotatePanel:
             self.status.content = "⚠ Nothing loaded."
             return
         label = str(self.label.value)
+        success = next((o for o in OUTCOMES if o == label), None)  # None: unlabelled
         trim = (float(self.trim_start.value), float(self.trim_end.value))
         try:
             self.store.annotate(
                 track.task,
                 track.id,
-                success=None if label == UNLABELLED else label,
+                success=success,
                 notes=str(self.notes.value),
                 trim=trim,
             )

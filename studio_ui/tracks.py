@@ -109,10 +109,6 @@ class Track:
         }
         return self.scene.pose(self.sample("q", t), objects)
 
-    def targets(self, k_f: float) -> np.ndarray:
-        """x_o + k_f f for every frame, (T, n, 3) m."""
-        return force_informed_targets(self.arrays["x_o"], self.arrays["f"], k_f)
-
 
 @dataclass(frozen=True)
 class SceneView:

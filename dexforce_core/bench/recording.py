@@ -69,7 +69,9 @@ def _meta(seed: int = 0) -> RecordingMeta:
     return RecordingMeta(task="bench", seed=seed, stage="replay", fingers=FINGERS, k_f=0.0045)
 
 
-def _write(path: Path, n_frames: int, image_hw: int | None = None):
+def _write(
+    path: Path, n_frames: int, image_hw: int | None = None
+) -> tuple[np.ndarray, np.ndarray, RecordingWriter]:
     """Write the synthetic recording; returns (wall, CPU) seconds of each `write`, writer."""
     wall, cpu = np.empty(n_frames), np.empty(n_frames)
     writer = RecordingWriter(path, _meta(), joint_names=JOINT_NAMES, scene_xml="<mujoco/>")

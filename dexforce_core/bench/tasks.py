@@ -31,16 +31,16 @@ def task_row(
         if ep.outcome.label != "success":
             continue
         demos.append(ep)
-        x_o, f = ep.sensed["x_o"], ep.sensed["f"]
+        x_o, f = ep.arrays["x_o"], ep.arrays["f"]
         xf = replay_targets(env, ep.init, force_informed_targets(x_o, f, K_F_DEFAULT))
         xo = replay_targets(env, ep.init, x_o)
         xf_ok += xf.outcome.label == "success"
         xo_ok += xo.outcome.label == "success"
-        f_max = max(f_max, float(np.linalg.norm(xf.sensed["f"], axis=-1).max()))
-        tau_max = max(tau_max, float(np.abs(xf.sensed["tau"]).max()))
+        f_max = max(f_max, float(np.linalg.norm(xf.arrays["f"], axis=-1).max()))
+        tau_max = max(tau_max, float(np.abs(xf.arrays["tau"]).max()))
     sweeps = [
         sweep_arrays(
-            task, ep.init, ep.sensed["x_o"], ep.sensed["f"], variant=variant, workers=workers
+            task, ep.init, ep.arrays["x_o"], ep.arrays["f"], variant=variant, workers=workers
         )
         for ep in tqdm(demos[:n_sweep], desc=f"{task} sweeps", leave=False)
     ]

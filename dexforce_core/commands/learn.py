@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from dexforce_core.commands.pipeline import run_with_bar
+from dexforce_core.kinds import ACTIONS, MODEL_SIZES, OBSERVATIONS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,17 +15,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("task")
     p.add_argument("--data-dir", type=Path, default=Path("recordings"))
     p.add_argument("--run", default=None, help="run name under <data-dir>/policies/")
-    p.add_argument(
-        "--observation",
-        default="state_ft",
-        choices=("rgb_ft", "rgb_contact", "rgb", "state_ft", "state_contact", "state"),
-    )
-    p.add_argument("--action", default="force_informed", choices=("force_informed", "observed"))
+    p.add_argument("--observation", default="state_ft", choices=OBSERVATIONS)
+    p.add_argument("--action", default="force_informed", choices=ACTIONS)
     p.add_argument("--epochs", type=int, default=100)
-    p.add_argument("--size", default="small", choices=("tiny", "small", "paper"))
+    p.add_argument("--size", default="small", choices=MODEL_SIZES)
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--limit", type=int, default=None, help="use at most this many recordings")
+    p.add_argument(
+        "--limit", type=int, default=None, help="use at most this many successful replays"
+    )
     p.add_argument(
         "--resume", action="store_true", help="continue the run from its last checkpoint"
     )
@@ -59,10 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _train(args: argparse.Namespace) -> int:
     from dexforce_core.learn.runs import train_policy
-    from dexforce_core.recording import read_meta
+    from dexforce_core.recording import catalog
 
-    paths = sorted((args.data_dir / args.task).glob("rep-*.mcap"))
-    paths = [p for p in paths if read_meta(p).success == "success"][: args.limit]
+    paths = catalog.find(args.data_dir, args.task, stage="replay")
     run = args.run or f"{args.task}-{args.observation}-{args.action}"
     summary = run_with_bar(
         f"train {run}",
@@ -78,6 +76,7 @@ def _train(args: argparse.Namespace) -> int:
         batch_size=args.batch_size,
         threads=args.threads,
         goal=args.goal,
+        limit=args.limit,
     )
     summary.pop("recordings", None)
     print(json.dumps(summary))

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from tqdm import tqdm
 
-from dexforce_core.control import K_F_DEFAULT
+from dexforce_core.constants import K_F_DEFAULT
+from dexforce_core.kinds import TARGET_KINDS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("replay", help="Stage-2 replay of a kinesthetic recording; prints JSON")
     p.add_argument("recording", type=Path)
     p.add_argument("--k-f", type=float, default=K_F_DEFAULT, help="m/N, in [0, 0.05]")
-    p.add_argument("--targets", choices=("force_informed", "observed"), default="force_informed")
+    p.add_argument("--targets", choices=TARGET_KINDS, default="force_informed")
     p.add_argument("--images", action="store_true", help="record wrist-camera images")
     p.add_argument("--data-dir", type=Path, default=Path("recordings"))
     p.set_defaults(func=_replay)
@@ -70,7 +73,7 @@ def _tasks(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_with_bar(desc: str, fn, *a, **kw) -> dict:
+def run_with_bar(desc: str, fn: Callable[..., dict], *a: Any, **kw: Any) -> dict:
     """`fn(*a, progress=<a bar>, **kw)`, closing the bar however it ends."""
     bar = Bar(desc)
     try:

@@ -18,13 +18,11 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from dexforce_core.constants import K_P_DEFAULT, K_V_DEFAULT
 from dexforce_core.errors import ConfigError
-from dexforce_core.hand.allegro import FINGERS
 from dexforce_core.hand.hand import Hand
+from dexforce_core.kinds import FINGERS
 from dexforce_core.validate import finite_array, finite_float
-
-K_P_DEFAULT = 310.0  # N/m
-K_V_DEFAULT = 2.0  # N s/m
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,5 +113,4 @@ class ImpedanceController:
         J = self.hand.tip_jacobians(data, fs)
         F = self.cfg.k_p * (x_d - data.site_xpos[fs.tip_site]) - self.cfg.k_v * (J @ data.qvel)
         tau = np.einsum("nij,ni->nj", J, F)
-        g = data.qfrc_gravcomp if hasattr(data, "qfrc_gravcomp") else data.qfrc_bias
-        return np.take_along_axis(tau, fs.dofs, axis=1) + g[fs.dofs]
+        return np.take_along_axis(tau, fs.dofs, axis=1) + data.qfrc_gravcomp[fs.dofs]

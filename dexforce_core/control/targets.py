@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.errors import ConfigError
 from dexforce_core.validate import finite_float
-
-K_F_DEFAULT = 0.0045
-"""m/N; the paper's value for every task."""
 
 K_F_RANGE = (0.0, 0.05)
 

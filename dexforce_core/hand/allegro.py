@@ -11,11 +11,7 @@ import os
 import mujoco
 
 from dexforce_core.errors import ModelUnavailableError
-
-FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "th")
-"""Finger names, in the order of the hand's joints: index, middle, ring, thumb."""
-
-FINGER_LABELS = {"ff": "index", "mf": "middle", "rf": "ring", "th": "thumb"}
+from dexforce_core.kinds import FINGERS
 
 JOINT_NAMES: tuple[str, ...] = tuple(f"{f}j{i}" for f in FINGERS for i in range(4))
 
@@ -27,6 +23,10 @@ TORQUE_LIMIT_NM = 0.7
 # the tip capsule's distal hemisphere (the point we call the fingertip, x_o).
 SENSOR_OFFSET_M = {"ff": 0.0267, "mf": 0.0267, "rf": 0.0267, "th": 0.0423}
 TIP_OFFSET_M = {"ff": 0.029, "mf": 0.029, "rf": 0.029, "th": 0.043}
+
+TIP_RADIUS_M = 0.012
+"""Radius of the fingertip capsules (Menagerie's collision geometry): how far a fingertip
+centre stays from a surface it touches."""
 
 _ROBOT, _ENTRY = "wonik_allegro", "right_hand"
 

@@ -8,12 +8,18 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from dexforce_core.constants import CONTACT_THRESHOLD_N
 from dexforce_core.errors import ConfigError
 from dexforce_core.hand.allegro import FINGERS, JOINT_NAMES
 from dexforce_core.validate import choice
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])
 LINK_PARTS = ("base", "proximal", "medial", "distal", "tip")
+
+
+def in_contact(f: np.ndarray, threshold_n: float = CONTACT_THRESHOLD_N) -> np.ndarray:
+    """The paper's binary contact, |f| > threshold: `f` (..., 3) N -> (...) bool."""
+    return np.linalg.norm(np.asarray(f, dtype=np.float64), axis=-1) > threshold_n
 
 
 def check_fingers(fingers: Sequence[str]) -> tuple[str, ...]:

@@ -27,6 +27,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from dexforce_core.constants import PHYSICS_TIMESTEP_S
 from dexforce_core.hand.allegro import (
     FINGERS,
     JOINT_NAMES,
@@ -61,7 +62,7 @@ class HandCfg:
     """
 
     palm_pos: tuple[float, float, float] = (0.0, 0.0, 0.115)
-    timestep: float = 1.0 / 480.0  # 16 physics steps per 30 Hz frame
+    timestep: float = PHYSICS_TIMESTEP_S
     torque_limit: float = TORQUE_LIMIT_NM
     camera_eye: tuple[float, float, float] = (-0.04, 0.0, -0.03)  # under the wrist
     camera_target: tuple[float, float, float] = (0.08, 0.02, -0.115)  # the table under the fingers

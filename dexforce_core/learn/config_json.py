@@ -37,15 +37,3 @@ def _tuples(value: Any) -> Any:
     if isinstance(value, list):
         return tuple(_tuples(v) for v in value)
     return value
-
-
-def check_int(name: str, value: object, *, lo: int | None = None, hi: int | None = None) -> int:
-    """Return `value` if it is an int within [lo, hi], else raise ConfigError naming it."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"{name} must be an integer, got {value!r}")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
-        bounds = " and ".join(
-            text for text, b in ((f">= {lo}", lo), (f"<= {hi}", hi)) if b is not None
-        )
-        raise ConfigError(f"{name}={value} is out of range; allowed: {bounds}")
-    return value

@@ -34,7 +34,12 @@ def episode_from_recording(path: Path | str, images: bool = False) -> dict[str, 
 
 @functools.lru_cache(maxsize=512)
 def _cached(path: str, size: int, mtime_ns: int, images: bool) -> dict[str, np.ndarray]:
-    reader = RecordingReader(path)
+    with RecordingReader(path) as reader:
+        return _episode(reader, images)
+
+
+def _episode(reader: RecordingReader, images: bool) -> dict[str, np.ndarray]:
+    path = reader.path
     a = reader.arrays()
     ep: dict[str, np.ndarray] = {k: a[k] for k in ("t", "x_o", "f", "moment", "contact") if k in a}
     if "targets" in a:
@@ -58,7 +63,6 @@ def _cached(path: str, size: int, mtime_ns: int, images: bool) -> dict[str, np.n
             )
         frames = [reader.image_at(t) for t in a["t"]]
         ep["image"] = np.stack([f for f in frames if f is not None])
-    reader.close()
     return ep
 
 

@@ -17,13 +17,14 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from dexforce_core.constants import CONTACT_THRESHOLD_N
 from dexforce_core.errors import ConfigError
+from dexforce_core.kinds import ACTIONS, OBSERVATIONS, Action, Observation
 from dexforce_core.learn import features
-from dexforce_core.learn.config_json import check_int
-from dexforce_core.validate import choice, finite_float
+from dexforce_core.validate import check_int, choice, finite_float
 
-OBS_VARIANTS = tuple(features.OBS_PARTS)
-ACTION_VARIANTS = features.ACTION_VARIANTS
+OBS_VARIANTS = OBSERVATIONS
+ACTION_VARIANTS = ACTIONS
 
 
 @dataclass(frozen=True)
@@ -34,14 +35,14 @@ class DatasetCfg:
     fingers by index (None = all); `contact_threshold_n` defines binary contact.
     """
 
-    obs: str = "state_ft"
-    action: str = "force_informed"
+    obs: Observation = "state_ft"
+    action: Action = "force_informed"
     horizon: int = 16
     n_obs_steps: int = 2
     n_action_steps: int = 8
     stride: int = 3
     fingers: tuple[int, ...] | None = None
-    contact_threshold_n: float = 0.55
+    contact_threshold_n: float = CONTACT_THRESHOLD_N
     goal: bool = True
 
     def __post_init__(self) -> None:

@@ -25,11 +25,13 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from dexforce_core.errors import ConfigError
+from dexforce_core.hand import in_contact
+from dexforce_core.kinds import Action, Observation
 
 Episode = Mapping[str, np.ndarray]
 
 # Which per-finger signals each observation variant concatenates, in order.
-OBS_PARTS: dict[str, tuple[str, ...]] = {
+OBS_PARTS: dict[Observation, tuple[str, ...]] = {
     "rgb_ft": ("f", "moment"),
     "rgb_contact": ("contact",),
     "rgb": (),
@@ -37,7 +39,6 @@ OBS_PARTS: dict[str, tuple[str, ...]] = {
     "state_contact": ("object_pose", "goal", "x_o", "contact"),
     "state": ("object_pose", "goal", "x_o"),
 }
-ACTION_VARIANTS = ("force_informed", "observed")
 _FINGER_VECTORS = ("x_o", "f", "moment", "targets")
 
 
@@ -85,7 +86,7 @@ def _check_shape(key: str, arr: np.ndarray) -> None:
         raise ConfigError(f"episode[{key!r}] contains NaN or Inf")
 
 
-def needed_keys(obs: str, action: str) -> tuple[str, ...]:
+def needed_keys(obs: Observation, action: Action) -> tuple[str, ...]:
     """Arrays an episode must hold for this observation and action variant ("goal" is
     optional: only tasks with a goal marker have it)."""
     keys = ["t", "x_o"]
@@ -97,7 +98,7 @@ def needed_keys(obs: str, action: str) -> tuple[str, ...]:
 
 def state_features(
     episode: Episode,
-    obs: str,
+    obs: Observation,
     fingers: Sequence[int],
     contact_threshold_n: float,
     goal: bool = True,
@@ -119,14 +120,13 @@ def state_features(
         elif key == "object_pose":
             parts.append(np.asarray(episode[key]))
         elif key == "contact":
-            force = np.asarray(episode["f"])[:, fingers]
-            parts.append(np.linalg.norm(force, axis=-1) > contact_threshold_n)
+            parts.append(in_contact(np.asarray(episode["f"])[:, fingers], contact_threshold_n))
         else:
             parts.append(np.asarray(episode[key])[:, fingers].reshape(t_len, -1))
     return np.concatenate(parts, axis=1).astype(np.float32)
 
 
-def action_features(episode: Episode, action: str, fingers: Sequence[int]) -> np.ndarray:
+def action_features(episode: Episode, action: Action, fingers: Sequence[int]) -> np.ndarray:
     """Action per frame, shape `(T, 3 * n_used)` float32, flattened finger-major.
 
     `force_informed`: the recorded targets `x_f` at the frame; `observed`: the next

@@ -19,14 +19,26 @@ from diffusers.schedulers.scheduling_ddpm import DDPMScheduler
 from torch import nn
 
 from dexforce_core.errors import ConfigError
-from dexforce_core.learn.config_json import check_int
+from dexforce_core.kinds import MODEL_SIZES, ModelSize
 from dexforce_core.learn.ddim import FusedDdim
 from dexforce_core.learn.normalizer import MinMaxNormalizer
 from dexforce_core.learn.resnet import CropAugment, ResNet18
 from dexforce_core.learn.unet import ConditionalUnet1D
-from dexforce_core.validate import choice, finite_float
+from dexforce_core.validate import check_int, choice, finite_float
 
 BETA_SCHEDULES = ("squaredcos_cap_v2", "linear", "scaled_linear")
+SIZES: dict[ModelSize, dict] = {
+    "tiny": {
+        "down_dims": (64, 128),
+        "kernel_size": 3,
+        "diffusion_step_embed_dim": 32,
+        "num_inference_steps": 8,
+        "encoder_width": 16,
+    },
+    "small": {"down_dims": (64, 128, 256)},
+    "paper": {"down_dims": (256, 512, 1024)},
+}
+"""What each model size changes from the defaults (Diffusion Policy's CNN values)."""
 
 
 @dataclass(frozen=True)
@@ -100,20 +112,25 @@ class DiffusionPolicyCfg:
             check_int("image side", side, lo=32)
 
     @classmethod
+    def of_size(
+        cls,
+        size: ModelSize,
+        state_dim: int,
+        action_dim: int,
+        image_shape: tuple[int, int, int] | None = None,
+    ) -> DiffusionPolicyCfg:
+        """The configuration of a named model size (see `SIZES`) for these dimensions."""
+        choice("model size", size, MODEL_SIZES)
+        return cls(
+            state_dim=state_dim, action_dim=action_dim, image_shape=image_shape, **SIZES[size]
+        )
+
+    @classmethod
     def tiny(
         cls, state_dim: int, action_dim: int, image_shape: tuple[int, int, int] | None = None
     ) -> DiffusionPolicyCfg:
         """A seconds-to-train configuration for tests (same structure, small widths)."""
-        return cls(
-            state_dim=state_dim,
-            action_dim=action_dim,
-            image_shape=image_shape,
-            down_dims=(64, 128),
-            kernel_size=3,
-            diffusion_step_embed_dim=32,
-            num_inference_steps=8,
-            encoder_width=16,
-        )
+        return cls.of_size("tiny", state_dim, action_dim, image_shape)
 
 
 class ObsEncoder(nn.Module):

@@ -12,6 +12,7 @@ import collections
 import numpy as np
 import torch
 
+from dexforce_core.constants import FRAME_HZ
 from dexforce_core.errors import SimulationDivergedError
 from dexforce_core.hand import WristCamera
 from dexforce_core.learn import features
@@ -69,7 +70,7 @@ def policy_rollout(
     actor = PolicyActor(policy, cfg, len(env.info.fingers), seed)
     obj = primary_object(env.info.name)
     goal = env.task.goal(env.init)
-    n_steps = int(round((env.task.episode_s(env.init) + extra_s) * 30 / cfg.stride))
+    n_steps = int(round((env.task.episode_s(env.init) + extra_s) * FRAME_HZ / cfg.stride))
     try:
         for _ in range(n_steps):
             sensed = env.sense()
@@ -92,4 +93,4 @@ def policy_rollout(
     finally:
         if camera is not None:
             camera.close()
-    return frames.episode(outcome, ("targets",))
+    return frames.episode(outcome)

@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from dexforce_core.errors import ConfigError, NotFoundError
+from dexforce_core.kinds import MODEL_SIZES, Action, ModelSize, Observation
 from dexforce_core.learn.checkpoint import load_policy, read_config
 from dexforce_core.learn.config_json import from_json_dict
 from dexforce_core.learn.data import load_episodes
@@ -22,23 +23,13 @@ from dexforce_core.learn.dataset import DatasetCfg, EpisodeDataset
 from dexforce_core.learn.policy import DiffusionPolicyCfg
 from dexforce_core.learn.rollout import policy_rollout
 from dexforce_core.learn.train import TrainCfg, train
-from dexforce_core.pipeline.files import new_id, recording_path, write_episode
+from dexforce_core.pipeline.files import write_episode
 from dexforce_core.recording import read_meta
+from dexforce_core.recording.paths import new_recording_file
 from dexforce_core.tasks import TaskEnv
-from dexforce_core.validate import choice
+from dexforce_core.validate import check_int, choice
 
 Progress = Callable[[float, str], None]
-SIZES = {
-    "tiny": {
-        "down_dims": (64, 128),
-        "kernel_size": 3,
-        "diffusion_step_embed_dim": 32,
-        "num_inference_steps": 8,
-        "encoder_width": 16,
-    },
-    "small": {"down_dims": (64, 128, 256)},
-    "paper": {"down_dims": (256, 512, 1024)},
-}
 EVAL_SEED0 = 10_000  # evaluation configurations are disjoint from demo seeds 0..N
 RUN_FILE = "run.json"
 
@@ -51,28 +42,33 @@ def train_policy(
     recordings: Sequence[Path | str],
     out_dir: Path | str,
     *,
-    observation: str = "state_ft",
-    action: str = "force_informed",
+    observation: Observation = "state_ft",
+    action: Action = "force_informed",
     epochs: int = 100,
     seed: int = 0,
     resume: bool = False,
-    size: str = "small",
+    size: ModelSize = "small",
     batch_size: int = 64,
     threads: int | None = None,
     goal: bool = True,
+    limit: int | None = None,
     progress: Progress | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> dict:
     """Train a Diffusion Policy on the successful Stage-2 recordings among `recordings` (one
-    task); returns a summary. Progress messages read `epoch=E/N loss=L eta_s=S`.
-    `goal=False` hides the task's goal marker from state observations."""
-    choice("model size", size, SIZES)
+    task; the first `limit` of them when given); returns a summary. Progress messages read
+    `epoch=E/N loss=L eta_s=S`. `goal=False` hides the task's goal marker from state
+    observations."""
+    choice("model size", size, MODEL_SIZES)
+    if limit is not None:
+        check_int("limit", limit, lo=1)
     progress = progress or _noop
     metas = [read_meta(p) for p in recordings]
     skipped = [
         Path(p).name for p, m in zip(recordings, metas, strict=True) if m.success != "success"
     ]
     recordings = [p for p, m in zip(recordings, metas, strict=True) if m.success == "success"]
+    recordings = recordings[:limit]
     if not recordings:
         raise ConfigError(f"none of the {len(metas)} recordings is a successful demonstration")
     tasks = {m.task for m in metas}
@@ -81,12 +77,9 @@ def train_policy(
     dcfg = DatasetCfg(obs=observation, action=action, goal=goal)
     episodes = load_episodes(recordings, images=dcfg.uses_image)
     dataset = EpisodeDataset(episodes, dcfg)
-    pcfg = DiffusionPolicyCfg(
-        state_dim=dataset.state_dim,
-        action_dim=dataset.action_dim,
-        image_shape=dataset.image_shape,
-        **SIZES[size],
-    )  # type: ignore[arg-type]
+    pcfg = DiffusionPolicyCfg.of_size(
+        size, dataset.state_dim, dataset.action_dim, dataset.image_shape
+    )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     run_info = {
@@ -134,8 +127,7 @@ def evaluate(
 ) -> dict:
     """Closed-loop rollouts from `n` fixed initial configurations (seeds seed..seed+n-1),
     each recorded and labelled; returns the counts."""
-    if not (isinstance(n, int) and 1 <= n <= 1000):
-        raise ConfigError(f"n must be an integer in [1, 1000], got {n!r}")
+    check_int("n", n, lo=1, hi=1000)
     run_dir = Path(checkpoint)
     if not (run_dir / RUN_FILE).is_file():
         raise NotFoundError(f"{run_dir} is not a policy run folder (no {RUN_FILE})")
@@ -149,7 +141,7 @@ def evaluate(
     for i in range(n):
         ep = policy_rollout(env, policy, dcfg, seed + i)
         counts[ep.outcome.label] += 1
-        path = recording_path(out_dir, info["task"], new_id("rollout", seed + i))
+        path = new_recording_file(out_dir, info["task"], "rollout", seed + i)
         write_episode(
             ep,
             env,

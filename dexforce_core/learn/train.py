@@ -25,13 +25,12 @@ import torch
 from dexforce_core.errors import ConfigError
 from dexforce_core.learn import checkpoint as ckpt
 from dexforce_core.learn import metrics as run_metrics
-from dexforce_core.learn.config_json import check_int
 from dexforce_core.learn.dataset import DatasetCfg, EpisodeDataset
 from dexforce_core.learn.ema import Ema
 from dexforce_core.learn.features import Episode
 from dexforce_core.learn.normalizer import MinMaxNormalizer
 from dexforce_core.learn.policy import DiffusionPolicy, DiffusionPolicyCfg
-from dexforce_core.validate import finite_float
+from dexforce_core.validate import check_int, finite_float
 
 log = logging.getLogger(__name__)
 Progress = Callable[[dict], None]
@@ -167,12 +166,24 @@ def train(
     return TrainResult(run.directory, run.epoch, run.step, losses, stopped)
 
 
-def _setup(data, policy_cfg, dataset_cfg, cfg: TrainCfg, directory: Path, resume: bool) -> _Run:
+def _setup(
+    data: Sequence[Episode] | EpisodeDataset,
+    policy_cfg: DiffusionPolicyCfg,
+    dataset_cfg: DatasetCfg | None,
+    cfg: TrainCfg,
+    directory: Path,
+    resume: bool,
+) -> _Run:
     if not isinstance(cfg, TrainCfg):
         raise ConfigError(f"train_cfg must be a TrainCfg, got {type(cfg).__name__}")
     if cfg.num_threads is not None:
         torch.set_num_threads(cfg.num_threads)
-    dataset = data if isinstance(data, EpisodeDataset) else EpisodeDataset(data, dataset_cfg)
+    if isinstance(data, EpisodeDataset):
+        dataset = data
+    elif dataset_cfg is None:
+        raise ConfigError("dataset_cfg is needed to build a dataset from episodes")
+    else:
+        dataset = EpisodeDataset(data, dataset_cfg)
     if dataset_cfg is not None and dataset.cfg != dataset_cfg:
         raise ConfigError("dataset_cfg differs from the config the dataset was built with")
     _check_policy_fits(policy_cfg, dataset)
@@ -216,7 +227,9 @@ def _check_policy_fits(cfg: DiffusionPolicyCfg, dataset: EpisodeDataset) -> None
         raise ConfigError(f"policy config does not fit the dataset: has {got}, needs {wrong}")
 
 
-def _run_epoch(run: _Run, progress: Progress | None, should_stop) -> bool:
+def _run_epoch(
+    run: _Run, progress: Progress | None, should_stop: Callable[[], bool] | None
+) -> bool:
     """One pass over the shuffled windows; returns True if `should_stop` asked to stop."""
     cfg, policy = run.cfg, run.policy
     torch.manual_seed(cfg.seed * 1_000_003 + run.epoch)

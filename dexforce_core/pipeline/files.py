@@ -1,59 +1,19 @@
-"""Episodes to and from recordings: ids, file layout, metadata."""
+"""Episodes to and from recordings: write an episode, read a demo back for replaying."""
 
 from __future__ import annotations
 
-import datetime as dt
-import secrets
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.hand import JOINT_NAMES
+from dexforce_core.kinds import Stage
 from dexforce_core.pipeline.episodes import Episode
-from dexforce_core.recording import Frame, RecordingMeta, RecordingReader, RecordingWriter
-from dexforce_core.tasks import FRAME_HZ, TaskEnv
-
-STAGE_PREFIX = {"kinesthetic": "kin", "replay": "rep", "rollout": "out"}
-
-
-def new_id(stage: str, seed: int) -> str:
-    """A unique, sortable recording id such as `kin-s003-20261213-054012-9f2c`."""
-    now = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
-    return f"{STAGE_PREFIX[stage]}-s{seed:03d}-{now}-{secrets.token_hex(2)}"
-
-
-def recording_path(data_dir: Path | str, task: str, rec_id: str) -> Path:
-    folder = Path(data_dir) / task
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder / f"{rec_id}.mcap"
-
-
-def episode_frames(ep: Episode) -> list[Frame]:
-    names, link_pos, link_quat = (
-        ep.links if ep.links else ((), np.zeros((ep.n_frames, 0, 3)), np.zeros((ep.n_frames, 0, 4)))
-    )
-    frames = []
-    for i in range(ep.n_frames):
-        s = ep.sensed
-        frames.append(
-            Frame(
-                t=float(ep.t[i]),
-                x_o=s["x_o"][i],
-                f=s["f"][i],
-                moment=s["moment"][i],
-                contact=s["contact"][i],
-                q=s["q"][i],
-                qd=s["qd"][i],
-                tau=s["tau"][i],
-                targets=None if ep.targets is None else ep.targets[i],
-                operator=None if ep.operator is None else ep.operator[i],
-                objects={n: (p[i], q[i]) for n, (p, q) in ep.objects.items()},
-                links={n: (link_pos[i, j], link_quat[i, j]) for j, n in enumerate(names)},
-                image=None if ep.images is None else ep.images[i],
-            )
-        )
-    return frames
+from dexforce_core.recording import RecordingMeta, RecordingReader, RecordingWriter
+from dexforce_core.recording.paths import recording_id_from_path
+from dexforce_core.tasks import TaskEnv
 
 
 def write_episode(
@@ -61,40 +21,56 @@ def write_episode(
     env: TaskEnv,
     path: Path,
     *,
-    stage: str,
+    stage: Stage,
     seed: int,
     k_f: float | None = None,
     source_id: str | None = None,
     extra: dict | None = None,
-    k_p: float = 310.0,
-    k_v: float = 2.0,
 ) -> Path:
-    """Write `ep` as a finished, labelled recording at `path`."""
-    meta = RecordingMeta(
-        task=env.info.name,
-        seed=seed,
-        stage=stage,
-        fingers=env.info.fingers,
-        rate_hz=FRAME_HZ,
-        timestep=float(env.model.opt.timestep),
-        k_p=k_p,
-        k_v=k_v,
-        k_f=k_f,
-        source_id=source_id,
-        extra={"init": ep.init, "variant": env.variant, **(extra or {})},
-    )
+    """Write `ep` as a finished recording at `path`, labelled with its outcome; the
+    metadata is `env.meta(...)` for the episode's initial configuration."""
+    meta = env.meta(stage, seed, init=ep.init, k_f=k_f, source_id=source_id, extra=extra)
     with RecordingWriter(path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml) as writer:
-        for frame in episode_frames(ep):
+        for frame in ep.frames:
             writer.write(frame)
         return writer.finish(success=ep.outcome.label, reason=ep.outcome.reason)
 
 
-def load_demo(path: Path | str) -> tuple[RecordingReader, dict, str, dict[str, np.ndarray]]:
-    """Open a recording that can be replayed: returns (reader, init, variant, arrays)."""
-    reader = RecordingReader(path)
-    init = reader.meta.extra.get("init")
-    if not isinstance(init, dict):
-        raise ConfigError(
-            f"{path} has no initial configuration (meta extra 'init'); cannot replay it"
-        )
-    return reader, init, str(reader.meta.extra.get("variant", "default")), reader.arrays()
+@dataclass(frozen=True)
+class Demo:
+    """A recording read back for replaying (the file is closed).
+
+    Attributes:
+        id: the recording id.
+        meta: its metadata.
+        init: the initial configuration to reset the scene to.
+        variant: the task variant it was made in.
+        arrays: its per-frame arrays (`RecordingReader.arrays()`).
+    """
+
+    id: str
+    meta: RecordingMeta
+    init: dict
+    variant: str
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def x_o(self) -> np.ndarray:
+        return self.arrays["x_o"]
+
+    @property
+    def f(self) -> np.ndarray:
+        return self.arrays["f"]
+
+
+def load_demo(path: Path | str) -> Demo:
+    """Read a recording that can be replayed; ConfigError when it has no initial
+    configuration, RecordingError when it cannot be read."""
+    with RecordingReader(path) as reader:
+        init = reader.meta.extra.get("init")
+        if not isinstance(init, dict):
+            raise ConfigError(
+                f"{path} has no initial configuration (meta extra 'init'); cannot replay it"
+            )
+        variant = str(reader.meta.extra.get("variant", "default"))
+        return Demo(recording_id_from_path(path), reader.meta, init, variant, reader.arrays())

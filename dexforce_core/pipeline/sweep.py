@@ -84,7 +84,14 @@ def sweep_arrays(
     }
 
 
-def _walk(pool, values: list[float], batch: int, trials: dict, progress, direction: int) -> float:
+def _walk(
+    pool: cf.Executor,
+    values: list[float],
+    batch: int,
+    trials: dict,
+    progress: Callable[[float, str], None] | None,
+    direction: int,
+) -> float:
     """Replay `values` in order (batches of `batch`) until one fails; return the last
     successful value (the default when the first neighbour fails)."""
     last_ok = K_F_DEFAULT

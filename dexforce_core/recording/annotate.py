@@ -15,6 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from dexforce_core.errors import ConfigError, DexForceError, RecordingError
+from dexforce_core.kinds import OutcomeLabel
 from dexforce_core.recording import topics as tp
 from dexforce_core.recording.events import Annotation
 from dexforce_core.recording.meta import RecordingMeta
@@ -28,7 +29,7 @@ _DERIVED_KINDS = ("outcome", "trim")
 def annotate(
     path: Path | str,
     *,
-    success: str | None = None,
+    success: OutcomeLabel | None = None,
     notes: str | None = None,
     trim: Sequence[float] | None = None,
     events: Iterable[Annotation] = (),

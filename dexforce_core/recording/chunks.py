@@ -67,7 +67,7 @@ class ChunkedMcapWriter:
         self._mcap.add_metadata(name, record)
         self._stream.flush()
 
-    def add_attachment(self, name: str, media_type: str, data: bytes, log_time_ns: int = 0):
+    def add_attachment(self, name: str, media_type: str, data: bytes, log_time_ns: int = 0) -> None:
         """Write an attachment now and hand it to the OS."""
         self._mcap.add_attachment(log_time_ns, log_time_ns, name, media_type, data)
         self._stream.flush()

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import jsonschema
 import numpy as np
@@ -104,7 +104,9 @@ def check_same(decoded: dict[str, np.ndarray], cached: dict[str, np.ndarray]) ->
             raise RecordingError(f"arrays attachment disagrees with the topics on {key!r}")
 
 
-def expected_shape(key: str, fingers: Sequence[str], joint_names: Sequence[str], counts) -> tuple:
+def expected_shape(
+    key: str, fingers: Sequence[str], joint_names: Sequence[str], counts: Mapping[str, int]
+) -> tuple[tuple[int, ...], np.dtype]:
     """(shape, dtype) that array `key` of `RecordingReader.arrays()` must have, given the
     message counts per topic; RecordingError for a key the contract does not define."""
     n_frames, n, j = counts[tp.FINGERTIPS], len(fingers), len(joint_names)
@@ -129,7 +131,12 @@ def expected_shape(key: str, fingers: Sequence[str], joint_names: Sequence[str],
     return shapes[key], np.dtype(bool if key == "contact" else np.float64)
 
 
-def check_arrays(arrays, fingers: Sequence[str], joint_names: Sequence[str], counts) -> None:
+def check_arrays(
+    arrays: Mapping[str, np.ndarray],
+    fingers: Sequence[str],
+    joint_names: Sequence[str],
+    counts: Mapping[str, int],
+) -> None:
     """Shapes, dtypes and presence of `RecordingReader.arrays()` keys; RecordingError if off."""
     for key, arr in arrays.items():
         shape, dtype = expected_shape(key, fingers, joint_names, counts)

@@ -7,7 +7,7 @@ arrays attachment. Output keys and shapes are those of `RecordingReader.arrays()
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -16,6 +16,8 @@ from dexforce_core.recording import topics as tp
 
 Message = tuple[str, int, bytes]
 """(topic, log_time in ns, JSON payload)."""
+Names = tuple[str, ...]
+Extractor = Callable[[list[dict], Names, Names], dict[str, np.ndarray]]
 
 _PER_FRAME = (*tp.STATE_TOPICS, tp.TF)
 
@@ -86,8 +88,10 @@ def _frame_times(by_topic: dict[str, dict[int, bytes]], strict: bool) -> list[in
     return sorted(frame_ns)
 
 
-def _array(rows: list, shape_tail: tuple[int, ...], what: str, dtype=np.float64) -> np.ndarray:
-    arr = np.array(rows, dtype=dtype)
+def _array(
+    rows: list, shape_tail: tuple[int, ...], what: str, dtype: type = np.float64
+) -> np.ndarray:
+    arr: np.ndarray = np.array(rows, dtype=dtype)
     if arr.shape[1:] != shape_tail:
         raise ValueError(f"{what} has shape {arr.shape[1:]} per frame, expected {shape_tail}")
     if dtype is np.float64 and not np.isfinite(arr).all():
@@ -95,7 +99,7 @@ def _array(rows: list, shape_tail: tuple[int, ...], what: str, dtype=np.float64)
     return arr
 
 
-def _fingertips(msgs: list[dict], fingers, _joints) -> dict[str, np.ndarray]:
+def _fingertips(msgs: list[dict], fingers: Names, _joints: Names) -> dict[str, np.ndarray]:
     n = len(fingers)
     for m in (msgs[0], msgs[-1]):
         if sorted(m["fingers"]) != sorted(fingers):
@@ -111,7 +115,7 @@ def _fingertips(msgs: list[dict], fingers, _joints) -> dict[str, np.ndarray]:
     return out
 
 
-def _joints(msgs: list[dict], _fingers, joint_names) -> dict[str, np.ndarray]:
+def _joints(msgs: list[dict], _fingers: Names, joint_names: Names) -> dict[str, np.ndarray]:
     names = list(joint_names)
     rows = []
     for m in msgs:
@@ -123,14 +127,14 @@ def _joints(msgs: list[dict], _fingers, joint_names) -> dict[str, np.ndarray]:
     return {"q": arr[:, :, 0].copy(), "qd": arr[:, :, 1].copy(), "tau": arr[:, :, 2].copy()}
 
 
-def _per_finger(field: str, key: str):
-    def extract(msgs: list[dict], fingers, _joints) -> dict[str, np.ndarray]:
+def _per_finger(field: str, key: str) -> Extractor:
+    def extract(msgs: list[dict], fingers: Names, _joints: Names) -> dict[str, np.ndarray]:
         return {key: _array([[m[field][n] for n in fingers] for m in msgs], (len(fingers), 3), key)}
 
     return extract
 
 
-def _objects(msgs: list[dict], _fingers, _joints) -> dict[str, np.ndarray]:
+def _objects(msgs: list[dict], _fingers: Names, _joints: Names) -> dict[str, np.ndarray]:
     names = [o["name"] for o in msgs[0]["objects"]]
     if len(set(names)) < len(names) or any(
         [o["name"] for o in m["objects"]] != names for m in msgs
@@ -145,7 +149,7 @@ def _objects(msgs: list[dict], _fingers, _joints) -> dict[str, np.ndarray]:
     return out
 
 
-def _transforms(msgs: list[dict], _fingers, _joints) -> dict[str, np.ndarray]:
+def _transforms(msgs: list[dict], _fingers: Names, _joints: Names) -> dict[str, np.ndarray]:
     children = [tr["child_frame_id"] for tr in msgs[0]["transforms"]]
     links = [i for i, c in enumerate(children) if not c.startswith(tp.OBJECT_FRAME_PREFIX)]
     if not links:

@@ -67,9 +67,12 @@ _TRANSFORM = (
     '"translation":{"x":%r,"y":%r,"z":%r},"rotation":{"x":%r,"y":%r,"z":%r,"w":%r}}'
 )
 _JOINT = '{"name":%s,"position":%r,"velocity":%r,"effort":%r}'
+Row = dict[str, np.ndarray]
 
 
-def frame_messages(row: dict[str, np.ndarray], layout: FrameLayout, k_f: float | None):
+def frame_messages(
+    row: dict[str, np.ndarray], layout: FrameLayout, k_f: float | None
+) -> list[tuple[str, bytes]]:
     """The per-frame messages of one row (see `FrameLayout.row`): [(topic, JSON bytes)]."""
     t = float(row["t"])
     st = _dumps(stamp(to_ns(t)))
@@ -109,14 +112,14 @@ def _encoded_names(names: tuple[str, ...]) -> tuple[str, ...]:
     return tuple(json.dumps(n) for n in names)
 
 
-def _joints(row, layout: FrameLayout, st: str) -> str:
+def _joints(row: Row, layout: FrameLayout, st: str) -> str:
     names = _encoded_names(layout.joint_names)
     q, qd, tau = row["q"].tolist(), row["qd"].tolist(), row["tau"].tolist()
     joints = ",".join(_JOINT % v for v in zip(names, q, qd, tau, strict=True))
     return '{"timestamp":' + st + ',"joints":[' + joints + "]}"
 
 
-def _transforms(row, layout: FrameLayout, st: str) -> str:
+def _transforms(row: Row, layout: FrameLayout, st: str) -> str:
     parts = []
     for prefix, names in (("links", layout.links), ("objects", layout.objects)):
         if not names:
@@ -129,7 +132,7 @@ def _transforms(row, layout: FrameLayout, st: str) -> str:
     return '{"transforms":[' + ",".join(parts) + "]}"
 
 
-def _scene(row, st: str, x_o: list[list[float]]) -> str:
+def _scene(row: Row, st: str, x_o: list[list[float]]) -> str:
     spheres = ",".join(_SPHERE % tuple(p) for p in x_o)
     norms = np.linalg.norm(row["f"], axis=1)
     arrows = []

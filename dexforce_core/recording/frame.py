@@ -8,7 +8,7 @@ w x y z everywhere in the project.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -68,7 +68,9 @@ class FrameLayout:
     links: tuple[str, ...] = ()
 
     @classmethod
-    def of_frame(cls, frame: Frame, fingers: tuple[str, ...], joint_names: tuple[str, ...]):
+    def of_frame(
+        cls, frame: Frame, fingers: tuple[str, ...], joint_names: tuple[str, ...]
+    ) -> FrameLayout:
         """The layout `frame` has; names must be non-empty strings."""
         for kind, names in (("object", frame.objects), ("link", frame.links)):
             for name in names:
@@ -84,7 +86,9 @@ class FrameLayout:
         )
 
     @classmethod
-    def of_arrays(cls, arrays: Mapping[str, np.ndarray], fingers, joint_names) -> FrameLayout:
+    def of_arrays(
+        cls, arrays: Mapping[str, np.ndarray], fingers: Sequence[str], joint_names: Sequence[str]
+    ) -> FrameLayout:
         """The layout of arrays keyed like `RecordingReader.arrays()`."""
         return cls(
             fingers=tuple(fingers),

@@ -14,18 +14,10 @@ from dataclasses import asdict, dataclass, field, fields
 from functools import cache
 from importlib import metadata as _pkg_metadata
 
+from dexforce_core.constants import FRAME_HZ, K_P_DEFAULT, K_V_DEFAULT, PHYSICS_TIMESTEP_S
 from dexforce_core.errors import ConfigError
+from dexforce_core.kinds import FINGERS, OUTCOMES, STAGES, OutcomeLabel, Stage
 from dexforce_core.validate import choice, finite_float
-
-STAGES: tuple[str, ...] = ("kinesthetic", "replay", "rollout")
-"""Where a recording comes from: Stage-1 demo, Stage-2 replay, policy rollout."""
-
-OUTCOMES: tuple[str, ...] = ("success", "partial", "failure")
-"""Allowed outcome labels (`RecordingMeta.success`); None means not labelled yet."""
-
-HAND_FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "th")
-"""The Allegro hand's fingers (index, middle, ring, thumb); kept here so that reading a
-recording does not import MuJoCo. Must match `dexforce_core.hand.allegro.FINGERS`."""
 
 METADATA_NAME = "dexforce"
 FORMAT_VERSION = "1"
@@ -50,14 +42,14 @@ class RecordingMeta:
     Attributes:
         task: task name from the task registry.
         seed: initial-configuration seed.
-        stage: one of STAGES.
-        fingers: recorded fingers in array order, a subset of HAND_FINGERS.
+        stage: one of `kinds.STAGES`.
+        fingers: recorded fingers in array order, a subset of `kinds.FINGERS`.
         rate_hz: frame rate of the recording (Hz).
         timestep: physics timestep (s).
         k_p, k_v: impedance gains (N/m, N s/m).
         k_f: force-informed target gain (m/N) that made `/hand/targets`, if any.
         source_id: recording id this one derives from (a replay's demo), if any.
-        success: outcome label, one of OUTCOMES, or None.
+        success: outcome label, one of `kinds.OUTCOMES`, or None (not labelled yet).
         outcome_reason: why the outcome was given.
         software_version: version of DexForce Studio that wrote the file.
         extra: JSON-serialisable extras (target kind, task variant, notes, trim...).
@@ -65,15 +57,15 @@ class RecordingMeta:
 
     task: str
     seed: int
-    stage: str
+    stage: Stage
     fingers: tuple[str, ...]
-    rate_hz: float = 30.0
-    timestep: float = 0.002
-    k_p: float = 310.0
-    k_v: float = 2.0
+    rate_hz: float = FRAME_HZ
+    timestep: float = PHYSICS_TIMESTEP_S
+    k_p: float = K_P_DEFAULT
+    k_v: float = K_V_DEFAULT
     k_f: float | None = None
     source_id: str | None = None
-    success: str | None = None
+    success: OutcomeLabel | None = None
     outcome_reason: str | None = None
     software_version: str = field(default_factory=software_version)
     extra: dict = field(default_factory=dict)
@@ -145,11 +137,11 @@ def _check_fingers(fingers: object) -> tuple[str, ...]:
         raise ConfigError(f"fingers must be a tuple of names, got {fingers!r}")
     out = tuple(fingers)
     if not out:
-        raise ConfigError(f"at least one finger is needed; allowed: {', '.join(HAND_FINGERS)}")
+        raise ConfigError(f"at least one finger is needed; allowed: {', '.join(FINGERS)}")
     for name in out:
         if not isinstance(name, str):
             raise ConfigError(f"finger names must be strings, got {name!r}")
-        choice("finger", name, HAND_FINGERS)
+        choice("finger", name, FINGERS)
     if len(set(out)) != len(out):
         raise ConfigError(f"fingers must be unique, got {out}")
     return out

@@ -1,14 +1,50 @@
-"""File names of recordings: `<id>.mcap`, `<id>.mcap.partial` while written; atomic publish."""
+"""Where recordings live and what they are called: the one definition of the layout.
+
+A data folder holds `<task>/<id>.mcap` (and `<id>.mcap.partial` while one is written,
+published atomically when finished). Ids are made by `new_id`: sortable, unique, and
+naming the stage and seed, e.g. `kin-s003-20261213-054012-9f2c`.
+"""
 
 from __future__ import annotations
 
+import datetime as dt
 import os
+import secrets
 from pathlib import Path
 
 from dexforce_core.errors import ConfigError
+from dexforce_core.kinds import Stage
 
 SUFFIX = ".mcap"
 PARTIAL_SUFFIX = ".partial"
+STAGE_PREFIX: dict[Stage, str] = {"kinesthetic": "kin", "replay": "rep", "rollout": "out"}
+
+
+def new_id(stage: Stage, seed: int) -> str:
+    """A new recording id: stage prefix, seed, UTC time and 16 random bits."""
+    now = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
+    return f"{STAGE_PREFIX[stage]}-s{seed:03d}-{now}-{secrets.token_hex(2)}"
+
+
+def recording_file(data_dir: Path | str, task: str, rec_id: str) -> Path:
+    """`<data_dir>/<task>/<rec_id>.mcap` (names are not checked here: callers that take
+    names from users validate and confine them, see `server.paths`)."""
+    return Path(data_dir) / task / f"{rec_id}{SUFFIX}"
+
+
+def new_recording_file(data_dir: Path | str, task: str, stage: Stage, seed: int) -> Path:
+    """The file of a new recording of `task` (its folder created), named by `new_id`."""
+    path = recording_file(data_dir, task, new_id(stage, seed))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def task_files(data_dir: Path | str, task: str) -> list[Path]:
+    """The finished recording files of `task`, sorted by name."""
+    folder = Path(data_dir) / task
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.glob(f"*{SUFFIX}") if p.is_file())
 
 
 def partial_path_for(path: Path) -> Path:

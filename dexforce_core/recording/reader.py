@@ -19,7 +19,7 @@ from typing import BinaryIO
 
 import numpy as np
 from mcap.reader import make_reader
-from mcap.records import Attachment, Metadata
+from mcap.records import Attachment, McapRecord, Metadata
 from mcap.stream_reader import StreamReader
 from PIL import Image
 
@@ -179,21 +179,27 @@ class RecordingReader:
     def __enter__(self) -> RecordingReader:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     # -- internals ---------------------------------------------------------------------
 
-    def _read_record(self, offset: int | None):
+    def _read_record(self, offset: int | None) -> McapRecord | None:
         if offset is None:
             return None
         self._file.seek(offset)
         return next(StreamReader(self._file, skip_magic=True).records)
 
+    def _read_arrays_attachment(self, offset: int) -> dict[str, np.ndarray]:
+        record = self._read_record(offset)
+        if not isinstance(record, Attachment):
+            raise RecordingError(f"no {array_cache.ATTACHMENT_NAME!r} attachment at its index")
+        return array_cache.unpack(record.data, self._vet_shape)
+
     def _load_arrays(self) -> dict[str, np.ndarray]:
         index = contract.last_index(self._summary.attachment_indexes, array_cache.ATTACHMENT_NAME)
         if index is not None:
-            return array_cache.unpack(self._read_record(index).data, self._vet_shape)
+            return self._read_arrays_attachment(index)
         per_frame = [*tp.STATE_TOPICS, tp.TF, tp.CAMERA]
         messages = (
             (ch.topic, m.log_time, m.data)
@@ -210,7 +216,7 @@ class RecordingReader:
         decoded = _freeze(decode_arrays(messages, self.meta.fingers, self.joint_names, strict=True))
         index = contract.last_index(self._summary.attachment_indexes, array_cache.ATTACHMENT_NAME)
         if index is not None:
-            cached = array_cache.unpack(self._read_record(index).data, self._vet_shape)
+            cached = self._read_arrays_attachment(index)
             contract.check_same(decoded, cached)
         return decoded
 

@@ -19,6 +19,7 @@ from mcap.stream_reader import StreamReader
 from dexforce_core.errors import DexForceError, RecordingError
 from dexforce_core.recording import topics as tp
 from dexforce_core.recording.contract import joint_names as record_joint_names
+from dexforce_core.recording.decode import Message as TopicMessage
 from dexforce_core.recording.decode import decode_arrays
 from dexforce_core.recording.events import to_ns
 from dexforce_core.recording.guard import read_guard
@@ -64,7 +65,7 @@ def salvage(partial_path: Path | str) -> Path:
     return final
 
 
-def _scan(partial: Path):
+def _scan(partial: Path) -> tuple[dict[str, str] | None, str | None, list[TopicMessage]]:
     """(last dexforce metadata record, scene xml, [(topic, log ns, data)]) of every
     complete record before the first incomplete or corrupt one."""
     record, scene_xml = None, None

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from dexforce_core.errors import ConfigError, RecordingError
+from dexforce_core.kinds import OutcomeLabel
 from dexforce_core.recording import array_cache
 from dexforce_core.recording import topics as tp
 from dexforce_core.recording.chunks import ChunkedMcapWriter
@@ -121,7 +122,7 @@ class RecordingWriter:
         event = Annotation(t0, t1, label, notes, kind)
         self._out.add(tp.EVENTS, event.log_time_ns, event.to_message())
 
-    def finish(self, success: str | None = None, reason: str | None = None) -> Path:
+    def finish(self, success: OutcomeLabel | None = None, reason: str | None = None) -> Path:
         """Label the outcome (if given), close, fsync and rename to `path`; returns `path`.
 
         Raises:
@@ -167,7 +168,7 @@ class RecordingWriter:
     def __enter__(self) -> RecordingWriter:
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(self, exc_type: type | None, exc: object, tb: object) -> None:
         if exc_type is not None:
             self.abort(keep=True)
         elif self._open:
@@ -178,7 +179,14 @@ class RecordingWriter:
             raise RecordingError(f"{self.path}: the writer is finished or aborted")
 
 
-def _check_args(path: Path, meta, joint_names, scene_xml, chunk_size) -> tuple[str, ...]:
+def _check_args(
+    path: Path,
+    meta: RecordingMeta,
+    joint_names: Sequence[str],
+    scene_xml: str | None,
+    chunk_size: int,
+) -> tuple[str, ...]:
+    # Checked at run time too: the values may come from untrusted callers.
     if not isinstance(meta, RecordingMeta):
         raise ConfigError(f"meta must be a RecordingMeta, got {type(meta).__name__}")
     if not path.name.endswith(SUFFIX) or path.name == SUFFIX:

@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from dexforce_core.control import K_F_DEFAULT  # noqa: E402
 from dexforce_core.report.stats import Counts  # noqa: E402
@@ -72,7 +73,7 @@ def kf_ranges(rows: Mapping[str, Mapping[str, float | None]], path: Path | str) 
     return _save(fig, path)
 
 
-def _save(fig, path: Path | str) -> Path:
+def _save(fig: Figure, path: Path | str) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

@@ -1,13 +1,12 @@
-"""Task suite: registry, environments, one module per task."""
+"""Task suite: registry, environments, scripted operators, one module per task."""
 
-from dexforce_core.tasks.base import OUTCOMES, Outcome, Task, TaskInfo, Waypoint
-from dexforce_core.tasks.env import CONTACT_THRESHOLD_N, FRAME_HZ, TaskEnv
+from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
+from dexforce_core.tasks.env import TaskEnv
 from dexforce_core.tasks.registry import get_task, list_tasks, register, task_names
+from dexforce_core.tasks.script import OperatorScript, script_rng, smooth_path
 
 __all__ = [
-    "CONTACT_THRESHOLD_N",
-    "FRAME_HZ",
-    "OUTCOMES",
+    "OperatorScript",
     "Outcome",
     "Task",
     "TaskEnv",
@@ -16,5 +15,7 @@ __all__ = [
     "get_task",
     "list_tasks",
     "register",
+    "script_rng",
+    "smooth_path",
     "task_names",
 ]

@@ -13,9 +13,9 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
+from dexforce_core.errors import ConfigError
 from dexforce_core.hand import HandCfg
-
-OUTCOMES = ("success", "partial", "failure")
+from dexforce_core.kinds import OUTCOMES, OutcomeLabel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,12 +34,14 @@ class TaskInfo:
 
 @dataclasses.dataclass(frozen=True)
 class Outcome:
-    label: str  # one of OUTCOMES
+    label: OutcomeLabel
     reason: str
 
     def __post_init__(self) -> None:
         if self.label not in OUTCOMES:
-            raise ValueError(f"outcome label must be one of {OUTCOMES}, got {self.label!r}")
+            raise ConfigError(
+                f"unknown outcome label {self.label!r}; allowed: {', '.join(OUTCOMES)}"
+            )
 
 
 @dataclasses.dataclass(frozen=True)

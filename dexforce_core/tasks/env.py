@@ -1,4 +1,10 @@
-"""Run a task: compile its scene, reset it from a seed, step frames, read what the robot senses."""
+"""Run a task: compile its scene, reset it from a seed, step it, read what the robot senses.
+
+`TaskEnv` is the one path from a running simulation to a recording: `frame()` is the
+current state as a recording `Frame` and `meta(stage, seed)` the `RecordingMeta` of a
+recording of it. Stage-1 collection, Stage-2 replays, policy rollouts and live
+teaching all record through these two.
+"""
 
 from __future__ import annotations
 
@@ -7,16 +13,17 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from dexforce_core.constants import FRAME_HZ
 from dexforce_core.control import ImpedanceCfg, ImpedanceController
-from dexforce_core.hand import Hand, build_hand_spec
+from dexforce_core.hand import Hand, build_hand_spec, in_contact
+from dexforce_core.kinds import Stage
 from dexforce_core.operator import KinestheticOperator, OperatorCfg
+from dexforce_core.recording import Frame, RecordingMeta
 from dexforce_core.sim import Sim
 from dexforce_core.tasks.base import Outcome
 from dexforce_core.tasks.registry import get_task
 from dexforce_core.validate import choice
 
-FRAME_HZ = 30.0
-CONTACT_THRESHOLD_N = 0.55  # |f| above which a finger counts as in contact (paper)
 SETTLE_S = 0.3
 
 
@@ -90,18 +97,22 @@ class TaskEnv:
     def tips(self) -> np.ndarray:
         return self.data.site_xpos[self.fs.tip_site].copy()
 
-    def step_frame(self, per_step: Callable[[float], None] | None = None) -> None:
-        """Advance one frame. With an operator, its springs act every physics step, and
-        `per_step(t)` (if given) runs before each step to move the operator's goals."""
+    def step(self, n_steps: int, per_step: Callable[[float], None] | None = None) -> None:
+        """Advance `n_steps` physics steps. With an operator, its springs act every physics
+        step, and `per_step(t)` (if given) runs before each step to move its goals."""
         if self.operator is None and per_step is None:
-            self.sim.step(self.steps_per_frame)
+            self.sim.step(n_steps)
             return
-        for _ in range(self.steps_per_frame):
+        for _ in range(n_steps):
             if per_step is not None:
                 per_step(self.data.time)
             if self.operator is not None:
                 self.operator.apply(self.data)
             self.sim.step(1)
+
+    def step_frame(self, per_step: Callable[[float], None] | None = None) -> None:
+        """Advance one 30 Hz frame (see `step`)."""
+        self.step(self.steps_per_frame, per_step)
 
     def sense(self) -> dict[str, np.ndarray]:
         """What the robot senses now, for the used fingers: x_o, f, moment (n, 3), contact (n,),
@@ -111,7 +122,7 @@ class TaskEnv:
             "x_o": self.tips(),
             "f": f,
             "moment": moment,
-            "contact": np.linalg.norm(f, axis=1) > CONTACT_THRESHOLD_N,
+            "contact": in_contact(f),
             "q": self.hand.q(self.data),
             "qd": self.hand.qd(self.data),
             "tau": self.hand.tau(self.data),
@@ -120,6 +131,63 @@ class TaskEnv:
     def object_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         d = self.data
         return {n: (d.xpos[b].copy(), d.xquat[b].copy()) for n, b in self.object_bodies.items()}
+
+    def frame(
+        self,
+        *,
+        operator: np.ndarray | None = None,
+        targets: np.ndarray | None = None,
+        image: np.ndarray | None = None,
+    ) -> Frame:
+        """The current state as a recording frame: what the robot senses, the object and
+        hand-link poses, and the given extras (operator grip points or commanded targets,
+        (n, 3) m; a wrist image)."""
+        s = self.sense()
+        pos, quat = self.hand.link_poses(self.data)
+        return Frame(
+            t=float(self.data.time),
+            x_o=s["x_o"],
+            f=s["f"],
+            moment=s["moment"],
+            contact=s["contact"],
+            q=s["q"],
+            qd=s["qd"],
+            tau=s["tau"],
+            targets=targets,
+            operator=operator,
+            objects=self.object_poses(),
+            links={n: (pos[i], quat[i]) for i, n in enumerate(self.hand.link_names)},
+            image=image,
+        )
+
+    def meta(
+        self,
+        stage: Stage,
+        seed: int,
+        *,
+        init: dict | None = None,
+        k_f: float | None = None,
+        source_id: str | None = None,
+        extra: dict | None = None,
+    ) -> RecordingMeta:
+        """The metadata of a recording of this scene: task, fingers, rates, the gains of
+        the current controller, and the initial configuration (`init`, default the last
+        reset's) and variant in `extra`, which any replay needs."""
+        gains = self.controller.cfg if self.controller is not None else ImpedanceCfg()
+        return RecordingMeta(
+            task=self.info.name,
+            seed=seed,
+            stage=stage,
+            fingers=self.info.fingers,
+            rate_hz=FRAME_HZ,
+            timestep=float(self.model.opt.timestep),
+            k_p=gains.k_p,
+            k_v=gains.k_v,
+            k_f=k_f,
+            source_id=source_id,
+            extra={"init": self.init if init is None else init, "variant": self.variant}
+            | (extra or {}),
+        )
 
     def outcome(self) -> Outcome:
         return self.task.outcome(self.model, self.data, self.init)

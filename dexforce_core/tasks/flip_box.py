@@ -21,9 +21,10 @@ import mujoco
 import numpy as np
 
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
+from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, set_free_pose, yaw_quat_deg
 from dexforce_core.tasks.registry import register
-from dexforce_core.tasks.reorient_smiley import STIFF, TIP_RADIUS, roll_waypoints
-from dexforce_core.transforms import mat_from_quat, quat_axis_angle
+from dexforce_core.tasks.rolling import roll_waypoints
+from dexforce_core.transforms import mat_from_quat
 
 SIZE = (0.0125, 0.0175, 0.0225)  # m, half extents: deep (x), wide (y), tall (z)
 MASS = {"default": 0.05, "heavy": 0.15}  # kg
@@ -97,11 +98,7 @@ class FlipBox(Task):
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["box_xy"]
-        adr = model.jnt_qposadr[model.joint("box").id]
-        data.qpos[adr : adr + 3] = [x, y, PLATE + SIZE[2]]
-        data.qpos[adr + 3 : adr + 7] = quat_axis_angle(
-            np.array([0.0, 0.0, 1.0]), np.radians(init["yaw_deg"])
-        )
+        set_free_pose(model, data, "box", [x, y, PLATE + SIZE[2]], yaw_quat_deg(init["yaw_deg"]))
 
     def outcome(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> Outcome:
         up = mat_from_quat(data.xquat[model.body("box").id])[2]  # world +z in box axes

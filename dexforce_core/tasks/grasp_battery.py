@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
+from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, set_free_pose, touching_fingers, yaw_quat
 from dexforce_core.tasks.registry import register
 from dexforce_core.transforms import mat_from_quat
 
@@ -24,7 +25,6 @@ RADIUS = 0.00725  # m
 HALF_LEN = 0.02525  # m, half of the 50.5 mm length
 MASS = 0.023  # kg
 CAP_HALF = 0.0005  # m, half thickness of the end-cap collision plates
-TIP_RADIUS = 0.012
 GRASP_Z = TIP_RADIUS + 0.0003  # fingertip-centre height of the pinch, just off the table
 LIFT = 0.025  # m the script lifts
 LIFT_MIN = 0.015  # m above rest that counts as lifted
@@ -65,9 +65,7 @@ class GraspBattery(Task):
         )
         # Collision: a capsule for the can's round side (stable on the table) and two
         # square plates flush with the flat metal end caps, where the fingertips pinch.
-        contact = dict(
-            solref=[0.005, 1], solimp=[0.95, 0.99, 0.001, 0.5, 2], priority=1, group=HIDDEN
-        )
+        contact = dict(**STIFF, priority=1, group=HIDDEN)
         body.add_geom(
             name="battery_can",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -96,9 +94,7 @@ class GraspBattery(Task):
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["battery_xy"]
-        half = init["yaw"] / 2
-        adr = model.jnt_qposadr[model.joint("battery").id]
-        data.qpos[adr : adr + 7] = [x, y, RADIUS, np.cos(half), 0, 0, np.sin(half)]
+        set_free_pose(model, data, "battery", [x, y, RADIUS], yaw_quat(init["yaw"]))
 
     def outcome(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> Outcome:
         body = model.body("battery").id
@@ -142,16 +138,3 @@ class GraspBattery(Task):
             Waypoint(3.3, press + up * LIFT),
             Waypoint(4.5, press + up * LIFT),
         ]
-
-
-def touching_fingers(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> set[str]:
-    """Fingers ("ff", "th") whose fingertip touches `body` now."""
-    tips = {model.body(f"{f}_tip").id: f for f in ("ff", "th")}
-    out = set()
-    for c in data.contact[: data.ncon]:
-        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
-        if body in (b1, b2):
-            other = b2 if b1 == body else b1
-            if other in tips:
-                out.add(tips[other])
-    return out

@@ -23,11 +23,21 @@ Failure: otherwise.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import mujoco
 import numpy as np
 
 from dexforce_core.hand import HandCfg
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
+from dexforce_core.tasks.kit import (
+    STIFF,
+    TIP_RADIUS,
+    joint_value,
+    set_free_pose,
+    set_joint,
+    yaw_quat,
+)
 from dexforce_core.tasks.registry import register
 from dexforce_core.transforms import mat_from_quat
 
@@ -41,10 +51,8 @@ SPRING_TORQUE = 0.004  # N m, peak of the over-centre spring
 SPRING_ARM = 0.008  # m, case anchor below the hinge and lid anchor from it
 SPRING_ANGLE = np.radians(25.0)  # lid anchor above the lid's top face: the spring toggles at 65 deg
 OPEN_DEG, OPENED_DEG, TILT_MAX_DEG = 80.0, 15.0, 20.0
-TIP_RADIUS = 0.012
 CASE_FRICTION = 0.4  # plastic (on the rubber fingertips the larger, theirs, applies)
 CASE_TABLE_FRICTION = 0.4  # plastic on the table
-CONTACT = dict(solref=[0.005, 1], solimp=[0.95, 0.99, 0.001, 0.5, 2])
 HINGE = np.array([BODY_L / 2, 0.0, HEIGHT])  # case frame: origin at the body's bottom centre
 CASE_XY = (0.0, 0.047)  # m, mean position; the lid points along +x
 LIP_BETA = np.radians(-35.0)  # lid frame: index centre below and beyond the lip's edge
@@ -88,7 +96,7 @@ class OpenAirpods(Task):
             mass=BODY_MASS,
             material="case",
             friction=[CASE_FRICTION, 0.005, 0.0001],  # against the fingertips: their rubber
-            **CONTACT,
+            **STIFF,
         )
         if self.hand_cfg.table:
             # Plastic on the table: an explicit pair sets its friction (the default
@@ -99,8 +107,8 @@ class OpenAirpods(Task):
                 geomname2="table",
                 condim=3,
                 friction=[CASE_TABLE_FRICTION, CASE_TABLE_FRICTION, 0.005, 0.0001, 0.0001],
-                solref=CONTACT["solref"],
-                solimp=CONTACT["solimp"],
+                solref=STIFF["solref"],
+                solimp=STIFF["solimp"],
             )
         lid = case.add_body(name="lid", pos=HINGE)
         # Axis -y: a positive angle lifts the lid's far (+x) end.
@@ -111,7 +119,7 @@ class OpenAirpods(Task):
             range=[0, LID_OPEN_MAX],
             limited=mujoco.mjtLimited.mjLIMITED_TRUE,
             damping=2e-5,
-            solref_limit=[0.005, 1],  # the default limit lets the spring sink the lid 5 deg
+            solref_limit=STIFF["solref"],  # the default limit lets the spring sink the lid 5 deg
         )
         half_h = (HEIGHT - LID_GAP) / 2
         lid.add_geom(
@@ -122,7 +130,7 @@ class OpenAirpods(Task):
             mass=LID_MASS,
             material="case",
             friction=[0.5, 0.005, 0.0001],
-            **CONTACT,
+            **STIFF,
         )
         lid.add_geom(
             name="lid_lip",
@@ -132,12 +140,12 @@ class OpenAirpods(Task):
             mass=0.0005,
             material="case",
             friction=[0.5, 0.005, 0.0001],
-            **CONTACT,
+            **STIFF,
         )
         self._build_spring(spec, case, lid)
         self._build_pointer(spec, case)
 
-    def _build_spring(self, spec: mujoco.MjSpec, case, lid) -> None:
+    def _build_spring(self, spec: mujoco.MjSpec, case: mujoco.MjsBody, lid: mujoco.MjsBody) -> None:
         """Zero-length spring from below the hinge to a lid point: closing torque
         SPRING_TORQUE * cos(angle + SPRING_ANGLE), negative (opening) past the toggle."""
         case.add_site(name="spring_case", pos=HINGE + [0, 0, -SPRING_ARM], group=5)
@@ -152,7 +160,7 @@ class OpenAirpods(Task):
         spring.wrap_site("spring_case")
         spring.wrap_site("spring_lid")
 
-    def _build_pointer(self, spec: mujoco.MjSpec, case) -> None:
+    def _build_pointer(self, spec: mujoco.MjSpec, case: mujoco.MjsBody) -> None:
         """A max-reading pointer: a weightless hinge coaxial with the lid's that a tendon
         limit lets the lid push open but not pull back."""
         pointer = case.add_body(name="lid_pointer", pos=HINGE, gravcomp=1.0)
@@ -186,20 +194,18 @@ class OpenAirpods(Task):
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["case_xy"]
-        half = init["yaw"] / 2
-        adr = model.jnt_qposadr[model.joint("case").id]
-        data.qpos[adr : adr + 7] = [x, y, 0, np.cos(half), 0, 0, np.sin(half)]
+        set_free_pose(model, data, "case", [x, y, 0], yaw_quat(init["yaw"]))
         for joint in ("lid", "lid_pointer"):
-            data.qpos[model.jnt_qposadr[model.joint(joint).id]] = 0.0
+            set_joint(model, data, joint, 0.0)
 
     def outcome(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> Outcome:
-        lid = np.degrees(data.qpos[model.jnt_qposadr[model.joint("lid").id]])
-        most = np.degrees(data.qpos[model.jnt_qposadr[model.joint("lid_pointer").id]])
+        lid = np.degrees(joint_value(model, data, "lid"))
+        most = np.degrees(joint_value(model, data, "lid_pointer"))
         R = mat_from_quat(data.xquat[model.body("case").id])
         tilt = np.degrees(np.arccos(np.clip(R[2, 2], -1, 1)))
         if tilt >= TILT_MAX_DEG:
-            label = "partial" if most >= OPENED_DEG else "failure"
-            return Outcome(label, f"case tipped over ({tilt:.0f} deg)")
+            why = f"case tipped over ({tilt:.0f} deg)"
+            return Outcome("partial", why) if most >= OPENED_DEG else Outcome("failure", why)
         if lid >= OPEN_DEG:
             return Outcome("success", f"lid open at {lid:.0f} deg")
         if most >= OPENED_DEG:
@@ -254,13 +260,13 @@ class _CaseFrame:
         )
         self.origin = np.array([*init["case_xy"], 0.0])
 
-    def world(self, v) -> np.ndarray:
+    def world(self, v: Sequence[float] | np.ndarray) -> np.ndarray:
         return self.R @ np.asarray(v, float)
 
-    def case(self, xz) -> np.ndarray:
+    def case(self, xz: Sequence[float] | np.ndarray) -> np.ndarray:
         return self.origin + self.world([xz[0], 0.0, xz[1]])
 
-    def lid(self, theta: float, ac) -> np.ndarray:
+    def lid(self, theta: float, ac: Sequence[float] | np.ndarray) -> np.ndarray:
         a, c = ac
         return self.case(
             [
@@ -274,7 +280,7 @@ def _merge(index: dict, thumb: dict, tips0: np.ndarray, end: float) -> list[Wayp
     """Waypoints for both fingers from per-finger {t: point} tracks that start at rest:
     each finger's point at the other's times is interpolated linearly on its own track."""
 
-    def track(points: dict, rest: np.ndarray):
+    def track(points: dict, rest: np.ndarray) -> Callable[[float], np.ndarray]:
         ts = np.array([0.0, *sorted(points)])
         ps = np.stack([rest, *(points[t] for t in sorted(points))])
         return lambda t: np.array([np.interp(t, ts, ps[:, i]) for i in range(3)])

@@ -18,71 +18,19 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from dexforce_core.hand.scene import CONTACT_SOLIMP, CONTACT_SOLREF
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
+from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, set_free_pose, yaw_quat_deg
 from dexforce_core.tasks.registry import register
-from dexforce_core.transforms import mat_from_quat, quat_axis_angle
+from dexforce_core.tasks.rolling import roll_waypoints
+from dexforce_core.transforms import mat_from_quat
 
 HALF = 0.015  # m, half edge of the cube
 MASS = 0.05  # kg
 MAT = 0.002  # m, thickness of the rubber mat under the block
-TIP_RADIUS = 0.012  # m, the fingertip's ball
 FACE_TOL_DEG = 25.0
 TURNED_DEG = 65.0  # the initial top face tilted this far: the block turned over
 ROLL_FOLLOW_DEG = 50.0  # the finger follows the roll this far, past the balance point (45 deg)
 REST_HEIGHT_TOL = 0.004  # m: the centre this close to HALF above the mat: lying on a face
-STIFF = dict(solref=list(CONTACT_SOLREF), solimp=list(CONTACT_SOLIMP))
-
-
-def roll_path(
-    pivot: np.ndarray, back: np.ndarray, d: float, h: float, angles: np.ndarray, creep: float
-) -> np.ndarray:
-    """Fingertip centres (len(angles), 3) that follow the top face as an object rolls.
-
-    The object rolls towards the horizontal unit vector `back` about its pivot edge by
-    `angles` (rad). The tip centre starts h m above the pivot and d m from it (away from
-    `back`). The fingertip rolls on the face, so the contact creeps away from the pivot
-    by `creep` m per radian: r for a tip that keeps its orientation, more when the
-    finger also pitches as it is drawn towards the palm."""
-    along = d + creep * angles
-    c, s = np.cos(angles), np.sin(angles)
-    return pivot - np.outer(along * c - h * s, back) + np.outer(along * s + h * c, [0.0, 0.0, 1.0])
-
-
-def roll_waypoints(
-    tips0: np.ndarray,
-    pivot: np.ndarray,
-    back: np.ndarray,
-    d: float,
-    h: float,
-    *,
-    pull: float,
-    creep: float,
-    follow: float,
-    t_roll: float,
-    duration: float,
-) -> list[Waypoint]:
-    """A one-finger operator program that rolls an object about a pivot edge towards `back`.
-
-    Approach above the contact (d, h) of `roll_path` and touch down (at 1.3 s); lead by
-    `pull` m towards `back` so that friction starts the roll (0.25 s); follow the roll to
-    `follow` rad in `t_roll` s keeping that lead; then, the object falling on its own,
-    clear 2 cm along the rolled face's normal (0.2 s), lift 2 cm and hold to `duration`."""
-    touch = roll_path(pivot, back, d, h, np.zeros(1), creep)[0]
-    arc = roll_path(pivot, back, d - pull, h, np.linspace(0.0, follow, 6), creep)
-    t0 = 1.55
-    wps = [
-        Waypoint(0.0, tips0[0]),
-        Waypoint(0.8, touch + [0, 0, 0.015]),
-        Waypoint(1.3, touch),
-        Waypoint(t0, arc[0]),
-    ]
-    wps += [Waypoint(t0 + t_roll * k / (len(arc) - 1), p) for k, p in enumerate(arc) if k]
-    normal = back * np.sin(follow) + np.array([0.0, 0.0, np.cos(follow)])
-    clear = arc[-1] + normal * 0.02
-    t1 = t0 + t_roll
-    lift = clear + [0, 0, 0.02]
-    return [*wps, Waypoint(t1 + 0.2, clear), Waypoint(t1 + 0.8, lift), Waypoint(duration, lift)]
 
 
 @register
@@ -150,11 +98,7 @@ class ReorientSmiley(Task):
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["block_xy"]
-        adr = model.jnt_qposadr[model.joint("smiley").id]
-        data.qpos[adr : adr + 3] = [x, y, MAT + HALF]
-        data.qpos[adr + 3 : adr + 7] = quat_axis_angle(
-            np.array([0.0, 0.0, 1.0]), np.radians(init["yaw_deg"])
-        )
+        set_free_pose(model, data, "smiley", [x, y, MAT + HALF], yaw_quat_deg(init["yaw_deg"]))
 
     def outcome(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> Outcome:
         body = model.body("smiley").id

@@ -14,12 +14,12 @@ import mujoco
 import numpy as np
 
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
+from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, set_free_pose
 from dexforce_core.tasks.registry import register
 from dexforce_core.transforms import mat_from_quat
 
 HALF = 0.0175  # m, half width
 HALF_H = 0.01  # m, half height
-TIP_RADIUS = 0.012
 SLIDE = 0.03  # m towards the palm (-x)
 GOAL_TOL = 0.008
 TILT_MAX_DEG = 20.0
@@ -48,8 +48,7 @@ class SlideCube(Task):
             mass=0.12,
             material="cube",
             friction=[0.4, 0.005, 0.0001],
-            solref=[0.005, 1],
-            solimp=[0.95, 0.99, 0.001, 0.5, 2],
+            **STIFF,
         )
         spec.worldbody.add_geom(
             name="goal",
@@ -68,8 +67,7 @@ class SlideCube(Task):
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["cube_xy"]
-        adr = model.jnt_qposadr[model.joint("cube").id]
-        data.qpos[adr : adr + 7] = [x, y, HALF_H, 1, 0, 0, 0]
+        set_free_pose(model, data, "cube", [x, y, HALF_H])
         model.geom_pos[model.geom("goal").id][:2] = [init["goal_x"], y]
 
     def goal(self, init: dict) -> np.ndarray:

@@ -12,9 +12,10 @@ the point where it comes off.
 
 The operator pinches two opposite flats and twists them from -30 to +30 deg, lets go,
 swings back round the corners and re-grasps, until the nut is 20 deg past the thread's
-end (more turns are twisted faster, to fit the episode); near the end a firmer pinch
-lifts it 2 cm. Twisting needs a squeeze or pushes on the corners (the paper's
-observed-position policies unscrew that way), but carrying the nut needs a pinch of
+end, at the same pace however many strokes that takes (more turns make a longer
+episode, `UnscrewNut.episode_s`); near the end a firmer pinch lifts it 2 cm. Twisting
+needs a squeeze or pushes on the corners (the paper's observed-position policies
+unscrew that way), but carrying the nut needs a pinch of
 about 0.5 N per finger: without it the fingers slide off. The palm hangs 15 mm lower
 than usual, so the thumb reaches the lift without meeting the palm.
 Success: off the thread and held by both fingertips >= 10 mm above the thread's end at
@@ -28,7 +29,7 @@ import numpy as np
 
 from dexforce_core.hand import HandCfg
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
-from dexforce_core.tasks.grasp_battery import touching_fingers
+from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, joint_value, set_joint, touching_fingers
 from dexforce_core.tasks.registry import register
 
 R_FLAT = 0.015  # m, centre to a flat
@@ -39,7 +40,6 @@ THREAD_MU = 0.3  # steel on steel, dry
 TURN_DAMPING = 2e-4  # N m s/rad
 POST_XY = (0.015, 0.045)
 EXIT_Z = 0.022  # m, nut centre height where it leaves the thread
-TIP_RADIUS = 0.012
 MAX_TURNS = 2.6  # thread length in turns (covers the ood range)
 LIFT = 0.02  # m the script lifts
 LIFT_MIN = 0.01
@@ -131,8 +131,7 @@ class UnscrewNut(Task):
             material="steel",
             friction=[0.6, 0.005, 0.0001],
             priority=1,
-            solref=[0.005, 1],
-            solimp=[0.95, 0.99, 0.001, 0.5, 2],
+            **STIFF,
         )
         nut.add_geom(
             name="nut_hole",
@@ -152,8 +151,7 @@ class UnscrewNut(Task):
             conaffinity=THREAD_BITS,
             group=HIDDEN,
             friction=[THREAD_MU, 0.005, 0.0001],
-            solref=[0.005, 1],
-            solimp=[0.95, 0.99, 0.001, 0.5, 2],
+            **STIFF,
         )
         pin = spec.worldbody.add_body(name="thread_pin", pos=THREAD_AT, gravcomp=1.0)
         pin.add_joint(name="thread_u", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
@@ -200,7 +198,7 @@ class UnscrewNut(Task):
             tendon.wrap_joint(f"thread_{'u' if joint == 'nut_turn' else 'w'}", 1.0)
             tendon.wrap_joint(joint, -coef)
             spec.add_equality(
-                type=mujoco.mjtEq.mjEQ_TENDON, name1=name, data=[0.0] * 12, solref=[0.005, 1]
+                type=mujoco.mjtEq.mjEQ_TENDON, name1=name, data=[0.0] * 12, solref=STIFF["solref"]
             )
 
     def sample(self, rng: np.random.Generator, variant: str) -> dict:
@@ -216,11 +214,11 @@ class UnscrewNut(Task):
             ("thread_u", C_U * turn),
             ("thread_w", lift),
         ):
-            data.qpos[model.jnt_qposadr[model.joint(joint).id]] = q
+            set_joint(model, data, joint, q)
 
     def outcome(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> Outcome:
-        turn = data.qpos[model.jnt_qposadr[model.joint("nut_turn").id]]
-        lift = data.qpos[model.jnt_qposadr[model.joint("nut_lift").id]]
+        turn = joint_value(model, data, "nut_turn")
+        lift = joint_value(model, data, "nut_lift")
         if turn < 0 and lift < 0.002:
             return Outcome(
                 "failure", f"nut still on the thread ({np.degrees(-turn):.0f} deg to go)"

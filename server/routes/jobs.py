@@ -7,6 +7,7 @@ runner's kind registry (`jobs_router(kinds)`).
 """
 
 import asyncio
+from collections.abc import AsyncIterator
 from typing import Annotated, Literal, Union
 
 from fastapi import APIRouter, Body, Query
@@ -15,7 +16,8 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 
 from server.deps import JobsDep
 from server.job_kinds import JobKinds
-from server.jobdb import STATES
+from server.jobdb import JobState
+from server.jobs import JobRunner
 from server.paths import NAME_PATTERN
 from server.schemas import JobKindOut, JobOut
 
@@ -58,7 +60,7 @@ def jobs_router(kinds: JobKinds) -> APIRouter:
     @router.get("", response_model=list[JobOut])
     def list_jobs(
         jobs: JobsDep,
-        state: Annotated[Literal[STATES] | None, Query()] = None,  # type: ignore[valid-type]
+        state: Annotated[JobState | None, Query()] = None,
         kind: Annotated[str | None, Query(pattern=NAME_PATTERN)] = None,
         limit: Annotated[int, Query(ge=1, le=1000)] = 100,
     ) -> list[JobOut]:
@@ -95,7 +97,7 @@ def jobs_router(kinds: JobKinds) -> APIRouter:
     return router
 
 
-async def _events(jobs, job_id: str):
+async def _events(jobs: JobRunner, job_id: str) -> AsyncIterator[str]:
     last = None
     quiet = 0.0
     while True:

@@ -6,15 +6,18 @@ Recordings are named by `{task}/{id}`; a name that is not an id is simply not fo
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse, JSONResponse, Response
 
-from dexforce_core.control import K_F_DEFAULT, K_F_RANGE
+from dexforce_core.constants import K_F_DEFAULT
+from dexforce_core.control import K_F_RANGE
+from dexforce_core.kinds import Stage
 from dexforce_core.recording import Annotation
+from dexforce_core.recording.catalog import LabelFilter
 from server.deps import StoreDep
 from server.paths import NAME_PATTERN
 from server.schemas import (
@@ -59,8 +62,8 @@ UPLOAD_DOC = {
 def list_recordings(
     store: StoreDep,
     task: NameQuery = None,
-    stage: Literal["kinesthetic", "replay", "rollout"] | None = None,
-    label: Literal["success", "partial", "failure", "unlabelled"] | None = None,
+    stage: Stage | None = None,
+    label: LabelFilter | None = None,
 ) -> list[RecordingOut]:
     return [RecordingOut.from_info(i) for i in store.list(task=task, stage=stage, label=label)]
 

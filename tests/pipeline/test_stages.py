@@ -84,7 +84,7 @@ def test_divergence_is_reported_not_raised():
     env = TaskEnv("slide_cube")
     demo = kinesthetic_demo(env, 0)
     env.model.opt.timestep = 0.2  # far beyond stability
-    ep = replay_targets(env, demo.init, demo.sensed["x_o"] + 0.02)
+    ep = replay_targets(env, demo.init, demo.arrays["x_o"] + 0.02)
     assert ep.outcome.label == "failure" and "diverged" in ep.outcome.reason
 
 

@@ -15,12 +15,12 @@ def demo_and_replays(
 ) -> tuple[Episode, Episode, Episode]:
     demo = kinesthetic_demo(env, seed=seed)
     assert demo.outcome.label == "success", demo.outcome.reason
-    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
+    x_o, f = demo.arrays["x_o"], demo.arrays["f"]
     assert 0.5 < np.linalg.norm(f, axis=-1).max() < 8.0  # a person's press or pinch: a few newtons
-    assert demo.operator is not None and demo.operator.shape == x_o.shape
+    assert "operator" in demo.arrays and demo.arrays["operator"].shape == x_o.shape
     xf = replay_targets(env, demo.init, force_informed_targets(x_o, f, k_f))
     assert xf.outcome.label == "success", xf.outcome.reason
-    assert np.abs(xf.sensed["tau"]).max() <= 0.7 + 1e-9
+    assert np.abs(xf.arrays["tau"]).max() <= 0.7 + 1e-9
     xo = replay_targets(env, demo.init, x_o)
     return demo, xf, xo
 

@@ -67,10 +67,10 @@ def test_demo_xf_replay_opens_and_xo_replay_does_not(env):
     assert xo.outcome.label != "success", xo.outcome.reason
     # The thumb's press is what holds the case: with the index's force-informed targets
     # but the thumb's observed positions, the case slides and the lid falls shut.
-    x_o, f = demo.sensed["x_o"], demo.sensed["f"]
+    x_o, f = demo.arrays["x_o"], demo.arrays["f"]
     targets = force_informed_targets(x_o, f, 0.0045)
     targets[:, 1] = x_o[:, 1]
     no_press = replay_targets(env, demo.init, targets)
     assert no_press.outcome.label == "partial", no_press.outcome.reason
-    case_x = no_press.objects["case"][0][:, 0]
+    case_x = no_press.arrays["objects/case/pos"][:, 0]
     assert case_x.max() - case_x.min() > 0.0015

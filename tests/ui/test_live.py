@@ -51,11 +51,15 @@ def test_scripted_operator_runs_and_records_a_demo(studio, probe):
     )
     assert np.linalg.norm(goal - tip) > 1e-4
     probe.set_gui(studio.live.record_buttons, "■ stop")
-    infos = eventually(
-        lambda: studio.services.store.list(task=TASK, stage="kinesthetic")[1:], what="recording"
+    made = eventually(
+        lambda: [
+            i
+            for i in studio.services.store.list(task=TASK, stage="kinesthetic")
+            if i.meta.extra.get("operator") == "live"
+        ],
+        what="the live recording",
     )
-    made = [i for i in infos if i.id.startswith("live-")]
-    assert made and made[0].duration > 1.0
+    assert made[0].duration > 1.0
     with RecordingReader(studio.services.store.path(TASK, made[0].id)) as rec:
         assert "init" in rec.meta.extra  # replayable by Stage 2
         assert "operator" in rec.arrays()
