@@ -31,6 +31,7 @@ import logging
 import math
 import os
 import sys
+import time
 import uuid
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -61,6 +62,10 @@ class Done:
     ticket: int
     value: Any = None
     error: BaseException | None = None
+    seconds: float = 0.0
+    """Wall time the item took in its worker (0 when it crashed)."""
+    cpu_s: float = 0.0
+    """CPU time of the worker's process for the item."""
 
     def result(self) -> Any:
         """The value; raises the item's error."""
@@ -97,14 +102,32 @@ class EpisodePool(abc.ABC):
     def __init__(self) -> None:
         self._tickets = itertools.count()
         self.outstanding = 0
+        self.busy_s = 0.0
+        """Worker-seconds spent in items so far (`Done.seconds` summed)."""
+        self.cpu_s = 0.0
 
-    @abc.abstractmethod
     def submit(self, fn: Callable[[Any, Any], Any], item: Any) -> int:
         """Queue `fn(state, item)`; returns its ticket. Never blocks on the work."""
+        ticket = next(self._tickets)
+        self.outstanding += 1
+        self._submit(ticket, fn, item)
+        return ticket
 
-    @abc.abstractmethod
     def next_done(self) -> Done:
         """Block until a submitted item finishes; ConfigError if none is outstanding."""
+        if self.outstanding == 0:
+            raise ConfigError("next_done() with no submitted item outstanding")
+        done = self._next()
+        self.outstanding -= 1
+        self.busy_s += done.seconds
+        self.cpu_s += done.cpu_s
+        return done
+
+    @abc.abstractmethod
+    def _submit(self, ticket: int, fn: Callable[[Any, Any], Any], item: Any) -> None: ...
+
+    @abc.abstractmethod
+    def _next(self) -> Done: ...
 
     @abc.abstractmethod
     def close(self) -> None:
@@ -127,9 +150,6 @@ class EpisodePool(abc.ABC):
                 on_done(index[done.ticket], done.value)
         return out
 
-    def _no_work(self) -> ConfigError:
-        return ConfigError("next_done() with no submitted item outstanding")
-
     def __enter__(self) -> EpisodePool:
         return self
 
@@ -143,16 +163,20 @@ def open_pool(
     *,
     workers: int | None = None,
     backend: str | None = None,
+    items: int | None = None,
 ) -> EpisodePool:
-    """A pool whose workers each hold `init(*initargs)`; see the module docstring."""
+    """A pool whose workers each hold `init(*initargs)`; see the module docstring.
+
+    `workers` is how many items run at once (default: the backend's CPUs), capped by
+    `items`, the number of items when it is known."""
     kind = resolve_backend(backend)
     if workers is not None:
         check_int("workers", workers, lo=1, hi=MAX_WORKERS)
     if kind == "ray":
         from dexforce_core.ray_pool import RayPool
 
-        return RayPool(init, initargs, workers)
-    n = workers or local_cpus()
+        return RayPool(init, initargs, workers, items)
+    n = min(workers or local_cpus(), items or MAX_WORKERS)
     if n == 1:
         return InlinePool(init, initargs)
     return ForkPool(init, initargs, n)
@@ -169,21 +193,12 @@ class InlinePool(EpisodePool):
         self._state = init(*initargs)
         self._queue: collections.deque[tuple[int, Callable, Any]] = collections.deque()
 
-    def submit(self, fn: Callable[[Any, Any], Any], item: Any) -> int:
-        ticket = next(self._tickets)
+    def _submit(self, ticket: int, fn: Callable[[Any, Any], Any], item: Any) -> None:
         self._queue.append((ticket, fn, item))
-        self.outstanding += 1
-        return ticket
 
-    def next_done(self) -> Done:
-        if not self._queue:
-            raise self._no_work()
+    def _next(self) -> Done:
         ticket, fn, item = self._queue.popleft()
-        self.outstanding -= 1
-        try:
-            return Done(ticket, fn(self._state, item))
-        except Exception as exc:
-            return Done(ticket, error=exc)
+        return run_timed(ticket, fn, self._state, item)
 
     def close(self) -> None:
         self._queue.clear()
@@ -229,12 +244,9 @@ class ForkPool(EpisodePool):
         child.close()
         return _Proc(process, parent)
 
-    def submit(self, fn: Callable[[Any, Any], Any], item: Any) -> int:
-        ticket = next(self._tickets)
+    def _submit(self, ticket: int, fn: Callable[[Any, Any], Any], item: Any) -> None:
         self._pending.append((ticket, fn, item))
-        self.outstanding += 1
         self._dispatch()
-        return ticket
 
     def _dispatch(self) -> None:
         for proc in self._procs:
@@ -244,9 +256,7 @@ class ForkPool(EpisodePool):
                 with contextlib.suppress(OSError):  # if it died, its sentinel tells next_done
                     proc.conn.send((ticket, fn, item))
 
-    def next_done(self) -> Done:
-        if self.outstanding == 0:
-            raise self._no_work()
+    def _next(self) -> Done:
         while not self._done:
             busy = [p for p in self._procs if p.ticket is not None]
             waitables: list[Any] = [p.conn for p in busy] + [p.process.sentinel for p in busy]
@@ -255,14 +265,12 @@ class ForkPool(EpisodePool):
                 if proc.conn in ready or proc.process.sentinel in ready:
                     self._collect(proc)
             self._dispatch()
-        self.outstanding -= 1
         return self._done.popleft()
 
     def _collect(self, proc: _Proc) -> None:
         ticket = -1 if proc.ticket is None else proc.ticket  # only busy workers are waited on
         try:
-            got, ok, payload = proc.conn.recv()
-            self._done.append(Done(got, payload) if ok else Done(got, error=payload))
+            self._done.append(proc.conn.recv())
             proc.ticket = None
             return
         except (EOFError, OSError):
@@ -315,13 +323,10 @@ def _worker_main(
         log.exception("pool worker initialiser failed")
         init_error = exc
     for ticket, fn, item in _requests(conn):
-        try:
-            if init_error is not None:
-                raise init_error
-            reply = (ticket, True, fn(state, item))
-        except Exception as exc:
-            reply = (ticket, False, exc)
-        _send(conn, reply)
+        if init_error is not None:
+            _send(conn, Done(ticket, error=init_error))
+        else:
+            _send(conn, run_timed(ticket, fn, state, item))
 
 
 def _requests(conn: connection.Connection) -> Iterator[tuple[int, Callable, Any]]:
@@ -335,13 +340,22 @@ def _requests(conn: connection.Connection) -> Iterator[tuple[int, Callable, Any]
         yield message
 
 
-def _send(conn: connection.Connection, reply: tuple[int, bool, Any]) -> None:
+def run_timed(ticket: int, fn: Callable[[Any, Any], Any], state: Any, item: Any) -> Done:
+    """`fn(state, item)` as a `Done`, with its wall and CPU time."""
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
-        conn.send(reply)
+        value, error = fn(state, item), None
+    except Exception as exc:
+        value, error = None, exc
+    return Done(ticket, value, error, time.perf_counter() - t0, time.process_time() - c0)
+
+
+def _send(conn: connection.Connection, done: Done) -> None:
+    try:
+        conn.send(done)
     except Exception as exc:  # an unpicklable result or error: say what it was
-        ticket, ok, payload = reply
-        what = "result" if ok else f"{type(payload).__name__}: {payload}"
-        conn.send((ticket, False, DexForceError(f"cannot send {what} back ({exc})")))
+        what = "result" if done.error is None else f"{type(done.error).__name__}: {done.error}"
+        conn.send(Done(done.ticket, error=DexForceError(f"cannot send {what} back ({exc})")))
 
 
 def new_token() -> str:

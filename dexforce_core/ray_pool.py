@@ -10,12 +10,13 @@ crashed a worker would crash the next one too, and a crash is reported, never hi
 from __future__ import annotations
 
 import collections
+import dataclasses
 import logging
 from collections.abc import Callable
 from typing import Any
 
 from dexforce_core import raycluster
-from dexforce_core.pool import Done, EpisodePool, WorkerCrashedError, new_token
+from dexforce_core.pool import Done, EpisodePool, WorkerCrashedError, new_token, run_timed
 
 log = logging.getLogger(__name__)
 
@@ -24,9 +25,10 @@ _states: collections.OrderedDict[str, Any] = collections.OrderedDict()
 _remote: Any = None
 
 
-def run_item(token: str, init: Callable[..., Any], boxed: list, fn: Callable, item: Any) -> Any:
-    """Inside a Ray worker: `fn(state, item)` with this pool's state (built on first use).
-    `boxed` is `[ObjectRef of initargs]`, boxed so Ray fetches it only when needed."""
+def run_item(token: str, init: Callable[..., Any], boxed: list, fn: Callable, item: Any) -> Done:
+    """Inside a Ray worker: `fn(state, item)` with this pool's state (built on first use),
+    as a `Done` with ticket -1. `boxed` is `[ObjectRef of initargs]`, boxed so Ray
+    fetches it only when needed; an initialiser's error propagates as the task's."""
     import ray
 
     state = _states.get(token)
@@ -36,7 +38,7 @@ def run_item(token: str, init: Callable[..., Any], boxed: list, fn: Callable, it
         while len(_states) > MAX_STATES:
             _states.popitem(last=False)
     _states.move_to_end(token)
-    return fn(state, item)
+    return run_timed(-1, fn, state, item)
 
 
 def _task() -> Any:
@@ -53,25 +55,26 @@ class RayPool(EpisodePool):
 
     backend = "ray"
 
-    def __init__(self, init: Callable[..., Any], initargs: tuple, workers: int | None) -> None:
+    def __init__(
+        self, init: Callable[..., Any], initargs: tuple, workers: int | None, items: int | None
+    ) -> None:
         super().__init__()
         import ray
 
         raycluster.connect()
         self._ray = ray
         self.workers = workers or raycluster.cluster_cpus()
+        if items is not None:
+            self.workers = max(1, min(self.workers, items))
         self._token = new_token()
         self._init = init
         self._boxed = [ray.put(initargs)]
         self._pending: collections.deque[tuple[int, Callable, Any]] = collections.deque()
         self._running: dict[Any, int] = {}  # ObjectRef -> ticket
 
-    def submit(self, fn: Callable[[Any, Any], Any], item: Any) -> int:
-        ticket = next(self._tickets)
+    def _submit(self, ticket: int, fn: Callable[[Any, Any], Any], item: Any) -> None:
         self._pending.append((ticket, fn, item))
-        self.outstanding += 1
         self._dispatch()
-        return ticket
 
     def _dispatch(self) -> None:
         while self._pending and len(self._running) < self.workers:
@@ -79,14 +82,11 @@ class RayPool(EpisodePool):
             ref = _task().remote(self._token, self._init, self._boxed, fn, item)
             self._running[ref] = ticket
 
-    def next_done(self) -> Done:
-        if self.outstanding == 0:
-            raise self._no_work()
+    def _next(self) -> Done:
         (ref,), _ = self._ray.wait(list(self._running), num_returns=1)
         ticket = self._running.pop(ref)
-        self.outstanding -= 1
         try:
-            done = Done(ticket, self._ray.get(ref))
+            done = dataclasses.replace(self._ray.get(ref), ticket=ticket)
         except self._ray.exceptions.RayTaskError as exc:
             cause = getattr(exc, "cause", None)
             done = Done(ticket, error=cause if isinstance(cause, BaseException) else exc)

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from dexforce_core.commands.pipeline import run_with_bar
+from dexforce_core.commands.pipeline import add_pool_arguments, pool_options, run_with_bar
 from dexforce_core.kinds import ACTIONS, MODEL_SIZES, OBSERVATIONS
 
 
@@ -46,6 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=30)
     p.add_argument("--variant", default="default")
     p.add_argument("--seed", type=int, default=10_000)
+    add_pool_arguments(p)
     p.set_defaults(func=_evaluate)
 
     p = sub.add_parser("report", help="compare evaluated policy runs: rates, Fisher's test, plot")
@@ -94,6 +95,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         n=args.n,
         variant=args.variant,
         seed=args.seed,
+        **pool_options(args),
     )
     print(json.dumps({k: v for k, v in result.items() if k != "recordings"}))
     return 0

@@ -14,6 +14,8 @@ import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import torch
+
 from dexforce_core.errors import ConfigError, NotFoundError
 from dexforce_core.kinds import MODEL_SIZES, Action, ModelSize, Observation
 from dexforce_core.learn.checkpoint import load_policy, read_config
@@ -24,6 +26,7 @@ from dexforce_core.learn.policy import DiffusionPolicyCfg
 from dexforce_core.learn.rollout import policy_rollout
 from dexforce_core.learn.train import TrainCfg, train
 from dexforce_core.pipeline.files import write_episode
+from dexforce_core.pool import open_pool
 from dexforce_core.recording import read_meta
 from dexforce_core.recording.paths import new_recording_file
 from dexforce_core.tasks import TaskEnv
@@ -123,10 +126,14 @@ def evaluate(
     n: int = 30,
     variant: str = "default",
     seed: int = EVAL_SEED0,
+    workers: int | None = None,
+    backend: str | None = None,
     progress: Progress | None = None,
 ) -> dict:
     """Closed-loop rollouts from `n` fixed initial configurations (seeds seed..seed+n-1),
-    each recorded and labelled; returns the counts."""
+    each recorded and labelled; returns the counts. Rollouts run in parallel on an
+    episode pool (`workers`/`backend`, see dexforce_core.pool); each worker loads the
+    policy once and runs torch on one thread, so outcomes do not depend on the pool."""
     check_int("n", n, lo=1, hi=1000)
     run_dir = Path(checkpoint)
     if not (run_dir / RUN_FILE).is_file():
@@ -134,25 +141,16 @@ def evaluate(
     progress = progress or _noop
     info = json.loads((run_dir / RUN_FILE).read_text())
     dcfg = from_json_dict(DatasetCfg, read_config(run_dir)["dataset"])
-    policy = load_policy(run_dir, ema=True)
-    env = TaskEnv(info["task"], variant)
     counts = {"success": 0, "partial": 0, "failure": 0}
-    rollouts = []
-    for i in range(n):
-        ep = policy_rollout(env, policy, dcfg, seed + i)
-        counts[ep.outcome.label] += 1
-        path = new_recording_file(out_dir, info["task"], "rollout", seed + i)
-        write_episode(
-            ep,
-            env,
-            path,
-            stage="rollout",
-            seed=seed + i,
-            source_id=run_dir.name,
-            extra={"policy": run_dir.name, "observation": dcfg.obs, "action": dcfg.action},
-        )
-        rollouts.append(str(path))
-        progress((i + 1) / n, f"rollout {i + 1}/{n}: {ep.outcome.label} ({ep.outcome.reason})")
+
+    def done(i: int, row: dict) -> None:
+        counts[row["outcome"]] += 1
+        k = sum(counts.values())
+        progress(k / n, f"rollout {k}/{n}: {row['outcome']} ({row['reason']})")
+
+    init = (str(run_dir), variant, str(out_dir))
+    with open_pool(_rollout_init, init, workers=workers, backend=backend, items=n) as pool:
+        rows = pool.map(_rollout_one, range(seed, seed + n), on_done=done)
     result = {
         "run": run_dir.name,
         "task": info["task"],
@@ -162,9 +160,34 @@ def evaluate(
         "observation": dcfg.obs,
         "action": dcfg.action,
         **counts,
-        "recordings": rollouts,
+        "recordings": [r["recording"] for r in rows],
     }
     tmp = run_dir / f".eval-{variant}.json.tmp"
     tmp.write_text(json.dumps(result, indent=2) + "\n")
     os.replace(tmp, run_dir / f"eval-{variant}.json")
     return result
+
+
+def _rollout_init(run_dir: str, variant: str, out_dir: str) -> dict:
+    """A worker's state: the policy (EMA weights), its dataset config and the scene."""
+    torch.set_num_threads(1)  # a rollout per core; one thread also fixes the float sums
+    info = json.loads((Path(run_dir) / RUN_FILE).read_text())
+    return {
+        "policy": load_policy(run_dir, ema=True),
+        "dcfg": from_json_dict(DatasetCfg, read_config(run_dir)["dataset"]),
+        "env": TaskEnv(info["task"], variant),
+        "run": Path(run_dir).name,
+        "out_dir": out_dir,
+    }
+
+
+def _rollout_one(w: dict, seed: int) -> dict:
+    """One rollout from `seed`, recorded; its file and outcome."""
+    env, dcfg = w["env"], w["dcfg"]
+    ep = policy_rollout(env, w["policy"], dcfg, seed)
+    path = new_recording_file(w["out_dir"], env.info.name, "rollout", seed)
+    write_episode(
+        ep, env, path, stage="rollout", seed=seed, source_id=w["run"],
+        extra={"policy": w["run"], "observation": dcfg.obs, "action": dcfg.action},
+    )  # fmt: skip
+    return {"recording": str(path), "outcome": ep.outcome.label, "reason": ep.outcome.reason}

@@ -1,5 +1,6 @@
 """The DexForce pipeline: Stage-1 collection, Stage-2 replay, the k_f sweep."""
 
+from dexforce_core.pipeline.batch import replay_all, replay_job
 from dexforce_core.pipeline.episodes import (
     Episode,
     FrameCollector,
@@ -20,6 +21,8 @@ __all__ = [
     "kinesthetic_demo",
     "load_demo",
     "replay",
+    "replay_all",
+    "replay_job",
     "replay_targets",
     "sweep",
     "sweep_arrays",

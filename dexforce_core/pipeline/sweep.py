@@ -2,36 +2,39 @@
 
 From k_f = 0.0045, step 0.0001 down and up until a replay fails (upper cap 0.025);
 the permissible range is the contiguous run of successful replays around 0.0045.
-Replays run in worker processes in batches; a batch may replay values past the first
-failure, but the range is read in order, so it never depends on the number of workers.
+
+Replays run on an episode pool (`dexforce_core.pool`), each worker compiling the scene
+once. The walk keeps every worker busy: the default and both directions are replayed
+at once, nearest to the default first, so a worker never waits for a batch to end.
+Values past a direction's first failure may be replayed speculatively while that
+failure is still running; their trials are dropped, so the result (range and trials)
+is exactly the serial walk's whatever the number of workers or the backend.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
-import os
 from collections.abc import Callable
 
 import numpy as np
 
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
 from dexforce_core.pipeline.episodes import replay_targets
+from dexforce_core.pool import open_pool
 from dexforce_core.tasks import TaskEnv
 from dexforce_core.validate import finite_float
 
 K_F_STEP = 0.0001
 K_F_CAP = 0.025
-
-_worker: dict = {}
-
-
-def _init(task: str, variant: str, init: dict, x_o: np.ndarray, f: np.ndarray) -> None:
-    _worker.update(env=TaskEnv(task, variant), init=init, x_o=x_o, f=f)
+SIDES = (-1, 1)
 
 
-def _trial(k_f: float) -> tuple[float, str, str]:
-    w = _worker
+def _init(task: str, variant: str, init: dict, x_o: np.ndarray, f: np.ndarray) -> dict:
+    """A worker's state: the compiled scene and the demo to replay."""
+    return {"env": TaskEnv(task, variant), "init": init, "x_o": x_o, "f": f}
+
+
+def _trial(w: dict, k_f: float) -> tuple[float, str, str]:
+    """One replay at `k_f` -> its result record (k_f, label, reason)."""
     ep = replay_targets(w["env"], w["init"], force_informed_targets(w["x_o"], w["f"], k_f))
     return k_f, ep.outcome.label, ep.outcome.reason
 
@@ -50,62 +53,123 @@ def sweep_arrays(
     *,
     variant: str = "default",
     workers: int | None = None,
+    backend: str | None = None,
     step: float = K_F_STEP,
     progress: Callable[[float, str], None] | None = None,
 ) -> dict:
     """Sweep k_f for one kinesthetic demo given as arrays x_o, f (T, n, 3).
 
-    `step` is the paper's 0.0001 m/N by default (coarser steps make quick checks).
-    Returns {"k_min", "k_max" (None if 0.0045 itself fails), "default_ok", "trials":
-    [[k_f, label, reason], ...] sorted by k_f, "workers"}.
+    `step` is the paper's 0.0001 m/N by default (coarser steps make quick checks);
+    `workers`/`backend` choose the pool (default: the backend's CPUs). Returns {"k_min",
+    "k_max" (None if 0.0045 itself fails), "default_ok", "trials": [[k_f, label,
+    reason], ...] sorted by k_f, "workers", "backend", "step", "speculative" (replays
+    run past a failure and dropped)}.
     """
-    workers = max(1, workers or os.cpu_count() or 1)
     step = finite_float("sweep step (m/N)", step, lo=1e-5, hi=0.01)
-    ctx = mp.get_context("spawn")
-    trials: dict[float, tuple[str, str]] = {}
-    with cf.ProcessPoolExecutor(
-        workers, mp_context=ctx, initializer=_init, initargs=(task, variant, init, x_o, f)
-    ) as pool:
-        trials.update({k: (lab, why) for k, lab, why in pool.map(_trial, [K_F_DEFAULT])})
-        ends = {}
-        if trials[K_F_DEFAULT][0] == "success":
-            for direction in (-1, 1):
-                ends[direction] = _walk(
-                    pool, grid(direction, step), workers, trials, progress, direction
-                )
-    ok = trials[K_F_DEFAULT][0] == "success"
+    walk = Walk(step)
+    with open_pool(_init, (task, variant, init, x_o, f), workers=workers, backend=backend) as pool:
+        while not walk.finished():
+            while pool.outstanding < pool.workers and (k := walk.next_value()) is not None:
+                pool.submit(_trial, k)
+            record = pool.next_done().result()
+            walk.record(record)
+            if progress:
+                progress(walk.fraction(), f"k_f={record[0]:.4f}: {record[1]}")
+        n_workers, kind = pool.workers, pool.backend
+    ok = walk.default_ok
     return {
-        "k_min": ends[-1] if ok else None,
-        "k_max": ends[1] if ok else None,
+        "k_min": walk.end(-1) if ok else None,
+        "k_max": walk.end(1) if ok else None,
         "default_ok": ok,
-        "trials": [[k, *trials[k]] for k in sorted(trials)],
-        "workers": workers,
+        "trials": [list(r) for r in walk.kept()],
+        "workers": n_workers,
+        "backend": kind,
         "step": step,
+        "speculative": walk.speculative(),
     }
 
 
-def _walk(
-    pool: cf.Executor,
-    values: list[float],
-    batch: int,
-    trials: dict,
-    progress: Callable[[float, str], None] | None,
-    direction: int,
-) -> float:
-    """Replay `values` in order (batches of `batch`) until one fails; return the last
-    successful value (the default when the first neighbour fails)."""
-    last_ok = K_F_DEFAULT
-    for start in range(0, len(values), batch):
-        chunk = values[start : start + batch]
-        for k, label, reason in pool.map(_trial, chunk):
-            trials[k] = (label, reason)
-        for k in chunk:
-            if trials[k][0] != "success":
-                return last_ok
-            last_ok = k
-        if progress:
-            side = "down" if direction < 0 else "up"
-            progress(
-                min(1.0, (start + batch) / len(values)), f"sweeping {side}: k_f={last_ok:.4f} ok"
-            )
-    return last_ok
+class Walk:
+    """Which k_f to replay next and when the range is known; records are (k_f, label, ...).
+
+    Each direction is replayed in order from the default outwards; `fail_at[d]` is the
+    nearest index known to fail, past which nothing is sent any more.
+    """
+
+    def __init__(self, step: float) -> None:
+        self.values = {d: grid(d, step) for d in SIDES}
+        self.records: dict[float, tuple] = {}
+        self.sent_default = False
+        self.next_index = dict.fromkeys(SIDES, 0)
+        self.fail_at: dict[int, int | None] = dict.fromkeys(SIDES, None)
+        self._fraction = 0.0
+
+    @property
+    def default_ok(self) -> bool:
+        rec = self.records.get(K_F_DEFAULT)
+        return rec is not None and rec[1] == "success"
+
+    def _limit(self, d: int) -> int:
+        """Indices below this one may still matter on side `d` (the failure included)."""
+        at = self.fail_at[d]
+        return len(self.values[d]) if at is None else at + 1
+
+    def next_value(self) -> float | None:
+        """The next k_f to replay, or None while nothing more is worth sending."""
+        if not self.sent_default:
+            self.sent_default = True
+            return K_F_DEFAULT
+        if K_F_DEFAULT in self.records and not self.default_ok:
+            return None
+        open_sides = [(self.next_index[d], d) for d in SIDES if self.next_index[d] < self._limit(d)]
+        if not open_sides:
+            return None
+        i, d = min(open_sides)
+        self.next_index[d] += 1
+        return self.values[d][i]
+
+    def record(self, rec: tuple) -> None:
+        k_f = rec[0]
+        self.records[k_f] = rec
+        if k_f == K_F_DEFAULT or rec[1] == "success":
+            return
+        d = -1 if k_f < K_F_DEFAULT else 1
+        i = self.values[d].index(k_f)
+        if self.fail_at[d] is None or i < self.fail_at[d]:  # type: ignore[operator]
+            self.fail_at[d] = i
+
+    def _missing(self) -> int:
+        """Replays the serial walk still needs."""
+        if K_F_DEFAULT not in self.records:
+            return 1 + sum(len(v) for v in self.values.values())
+        if not self.default_ok:
+            return 0
+        return sum(
+            1 for d in SIDES for k in self.values[d][: self._limit(d)] if k not in self.records
+        )
+
+    def finished(self) -> bool:
+        return K_F_DEFAULT in self.records and self._missing() == 0
+
+    def kept(self) -> list[tuple]:
+        """The records the serial walk would have made, sorted by k_f."""
+        keep = [K_F_DEFAULT]
+        if self.default_ok:
+            keep += [k for d in SIDES for k in self.values[d][: self._limit(d)]]
+        return sorted((self.records[k] for k in keep if k in self.records), key=lambda r: r[0])
+
+    def speculative(self) -> int:
+        return len(self.records) - len(self.kept())
+
+    def end(self, d: int) -> float:
+        """The last successful k_f on side `d` (the default when its neighbour fails)."""
+        at = self.fail_at[d]
+        if at is None:
+            return self.values[d][-1]
+        return self.values[d][at - 1] if at > 0 else K_F_DEFAULT
+
+    def fraction(self) -> float:
+        """Share of the serial walk's replays done, as far as it is known (monotone)."""
+        done = len(self.kept())
+        self._fraction = max(self._fraction, done / max(1, done + self._missing()))
+        return self._fraction

@@ -84,3 +84,19 @@ def test_train_rejects_bad_arguments(replays, tmp_path):
         train_policy(paths, tmp_path / "r", size="huge")
     with pytest.raises(ConfigError, match="obs variant"):
         train_policy(paths, tmp_path / "r", observation="depth")
+
+
+def test_rollout_outcomes_do_not_depend_on_the_pool(replays, tmp_path, ray_cluster):
+    data, paths = replays
+    train_policy(paths, tmp_path / "run", epochs=2, size="tiny", batch_size=16)
+    runs = [
+        evaluate(tmp_path / "run", tmp_path / f"{b}{w}", n=2, workers=w, backend=b)
+        for b, w in (("local", 1), ("local", 2), ("ray", 2))
+    ]
+    targets = [[RecordingReader(p).arrays()["targets"] for p in r["recordings"]] for r in runs]
+    labels = [[RecordingReader(p).meta.success for p in r["recordings"]] for r in runs]
+    assert labels[0] == labels[1] == labels[2]
+    assert [RecordingReader(p).meta.seed for p in runs[1]["recordings"]] == [10_000, 10_001]
+    for other in targets[1:]:  # the very same actions, wherever each rollout ran
+        for a, b in zip(targets[0], other, strict=True):
+            np.testing.assert_array_equal(a, b)

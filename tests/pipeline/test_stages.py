@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from dexforce_core.errors import ConfigError
-from dexforce_core.pipeline import collect, kinesthetic_demo, replay, replay_targets, sweep
+from dexforce_core.pipeline import (
+    collect,
+    kinesthetic_demo,
+    replay,
+    replay_all,
+    replay_targets,
+    sweep,
+)
 from dexforce_core.recording import RecordingReader
 from dexforce_core.tasks import TaskEnv
 
@@ -74,10 +81,61 @@ def test_sweep_range_contains_default_and_excludes_zero(demo_file):
     assert labels[0.0045] == "success"
 
 
-def test_sweep_independent_of_workers(demo_file):
-    one = sweep(demo_file[1], workers=1, step=0.002)
-    two = sweep(demo_file[1], workers=2, step=0.002)
-    assert (one["k_min"], one["k_max"]) == (two["k_min"], two["k_max"])
+def test_sweep_independent_of_workers_and_backend(demo_file, ray_cluster):
+    runs = {
+        (backend, workers): sweep(demo_file[1], workers=workers, backend=backend, step=0.002)
+        for backend, workers in (("local", 1), ("local", 2), ("ray", 2))
+    }
+    one = runs["local", 1]
+    assert one["default_ok"] and one["speculative"] == 0  # one worker never speculates
+    for (backend, workers), run in runs.items():
+        assert (run["backend"], run["workers"]) == (backend, workers)
+        # the same range and the same trials (k_f, label, reason), speculative ones dropped
+        assert (run["k_min"], run["k_max"]) == (one["k_min"], one["k_max"])
+        assert run["trials"] == one["trials"]
+    ks = [t[0] for t in one["trials"]]
+    assert ks == sorted(ks) and [t[1] for t in one["trials"]].count("success") == len(ks) - 2
+
+
+def test_collect_labels_do_not_depend_on_the_pool(tmp_path, ray_cluster):
+    made = {
+        setup: collect("slide_cube", 2, 5, tmp_path / f"{setup[0]}{setup[1]}", workers=setup[1],
+                       backend=setup[0])
+        for setup in (("local", 1), ("local", 2), ("ray", 2))
+    }  # fmt: skip
+    first = made["local", 1]
+    for result in made.values():
+        assert result["outcomes"] == first["outcomes"]
+        seeds = [RecordingReader(p).meta.seed for p in result["recordings"]]
+        assert seeds == [5, 6]  # results in seed order, whichever worker finished first
+        x_o = [RecordingReader(p).arrays()["x_o"] for p in result["recordings"]]
+        for a, b in zip(x_o, [RecordingReader(p).arrays()["x_o"] for p in first["recordings"]],
+                        strict=True):  # fmt: skip
+            np.testing.assert_array_equal(a, b)
+
+
+def test_replay_all_reports_every_recordings_outcome(demo_file, tmp_path, ray_cluster):
+    _, path = demo_file
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(b"not a recording")
+    sources = [path, broken, path]
+    results = [
+        replay_all(sources, tmp_path / backend, workers=2, backend=backend)
+        for backend in ("local", "ray")
+    ]
+    for result in results:
+        assert result["n"] == 3 and result["counts"]["error"] == 1
+        assert result["counts"]["success"] == result["succeeded"] == 2
+        first, bad, again = result["replays"]
+        assert bad["source"] == str(broken) and bad["outcome"] is None
+        assert "RecordingError" in bad["error"]
+        assert first["outcome"] == again["outcome"] == "success"
+        assert first["recording"] != again["recording"]  # two replays, two files
+        assert RecordingReader(first["recording"]).meta.stage == "replay"
+    with pytest.raises(ConfigError, match="k_f"):
+        replay_all(sources, tmp_path, k_f=float("nan"))
+    with pytest.raises(ConfigError, match="1 to"):
+        replay_all([], tmp_path)
 
 
 def test_divergence_is_reported_not_raised():
@@ -112,3 +170,22 @@ def test_cli_replay_prints_json(demo_file, tmp_path):
         timeout=60,
     )
     assert bad.returncode == 2 and "k_f" in bad.stderr
+
+
+def test_cli_replays_a_tasks_labelled_demos_in_parallel(demo_file, tmp_path):
+    data, _ = demo_file
+    out = subprocess.run(
+        [sys.executable, "-m", "dexforce_core.cli", "replay", "--task", "slide_cube",
+         "--label", "success", "--data-dir", str(data), "--workers", "2"],
+        capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    kinesthetic = [r["source"] for r in result["replays"]]
+    assert len(kinesthetic) == result["n"] >= 1 and result["counts"]["error"] == 0
+    assert all(RecordingReader(s).meta.stage == "kinesthetic" for s in kinesthetic)
+    bad = subprocess.run(
+        [sys.executable, "-m", "dexforce_core.cli", "replay", "--label", "success"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "--label needs --task" in bad.stderr
