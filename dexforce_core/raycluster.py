@@ -3,7 +3,9 @@
 Ray's dashboard, job API, client port and GCS run arbitrary code for whoever can reach
 them, by design (CVE-2023-48022, "ShadowRay"). So a local start here:
 
-- starts no dashboard (and so no job API) and no client server;
+- starts no dashboard, job API or client server (`include_dashboard=False`: Ray still
+  runs its API-server process, loading only the usage-stats module and no frontend;
+  usage stats are turned off, `RAY_USAGE_STATS_ENABLED=0`);
 - turns Ray's token authentication on (`RAY_AUTH_MODE=token`) with a fresh random token
   in `RAY_AUTH_TOKEN`, which only this process and the Ray processes it starts inherit;
 - keeps every listener on 127.0.0.1: on Linux Ray binds gcs_server, raylet and the
@@ -35,6 +37,7 @@ AUTO = "auto"
 LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 AUTH_MODE_ENV = "RAY_AUTH_MODE"
 AUTH_TOKEN_ENV = "RAY_AUTH_TOKEN"
+USAGE_STATS_ENV = "RAY_USAGE_STATS_ENABLED"
 OBJECT_STORE_BYTES = 256 * 1024 * 1024
 """Object store of a local start: episodes pass small arguments and results."""
 _ADDRESS = re.compile(r"^(auto|[A-Za-z0-9.\-]{1,253}:\d{1,5}|\[[0-9A-Fa-f:]+\]:\d{1,5})$")
@@ -101,6 +104,7 @@ def connect(
         )
     os.environ[AUTH_MODE_ENV] = "token"
     os.environ.setdefault(AUTH_TOKEN_ENV, secrets.token_hex(32))
+    os.environ[USAGE_STATS_ENV] = "0"
     from dexforce_core.pool import local_cpus  # a pool module import would be circular
 
     _ray().init(

@@ -10,7 +10,7 @@ import argparse
 import logging
 
 from dexforce_core.validate import finite_float
-from server.settings import MIB, TOKEN_ENV, Settings
+from server.settings import EXECUTORS, MIB, TOKEN_ENV, Settings
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +35,14 @@ def add_server_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     p.add_argument("--max-upload-mb", type=float, default=256.0, help="request body cap (MiB)")
     p.add_argument("--workers", type=int, default=None, help="job worker processes at once")
+    p.add_argument(
+        "--executor", choices=EXECUTORS, default="local",
+        help="where jobs run: a local process each, or Ray tasks (default: local)",
+    )  # fmt: skip
+    p.add_argument(
+        "--ray-address", default=None, metavar="auto|HOST:PORT",
+        help="with --executor ray: a running cluster (default: start a local Ray on 127.0.0.1)",
+    )  # fmt: skip
 
 
 def settings_from_args(args: argparse.Namespace) -> Settings:
@@ -45,6 +53,8 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         "data_dir": args.data_dir,
         "extra_hosts": tuple(args.allow_host),
         "max_upload_bytes": int(finite_float("--max-upload-mb", args.max_upload_mb, lo=1e-3) * MIB),
+        "executor": args.executor,
+        "ray_address": args.ray_address,
     }
     if args.token is not None:
         kwargs["token"] = args.token

@@ -9,8 +9,10 @@ Keyword arguments each built-in kind passes (every function also gets `progress`
 `out_dir` is the data dir, under which recordings go to `<task>/<id>.mcap` (where the
 store lists them):
 - collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir, variant)`
-- replay   `dexforce_core.pipeline:replay(recording, out_dir, k_f, targets, images)`
-- sweep    `dexforce_core.pipeline:sweep(recording, workers)`
+- replay   `dexforce_core.pipeline:replay_job(out_dir, recording | recordings, k_f, targets,
+           images)`: one recording (the single replay's result) or many in parallel
+           (per-recording outcomes); `task` + `label` select a task's kinesthetic demos
+- sweep    `dexforce_core.pipeline:sweep(recording, workers, step)`
 - train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
            epochs, seed, resume, size, batch_size, goal)`: recordings = Stage-2 paths,
            out_dir = policies/<run>
@@ -33,6 +35,9 @@ from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
 from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
+from dexforce_core.pipeline.sweep import K_F_STEP
+from dexforce_core.recording import catalog
+from dexforce_core.recording.catalog import LabelFilter
 from server.paths import NAME_PATTERN, existing_recording, policy_dir
 
 log = logging.getLogger(__name__)
@@ -105,19 +110,39 @@ class CollectParams(_Params):
 
 
 class ReplayParams(_Params):
-    """Stage 2: replay a demo's targets with the impedance controller."""
+    """Stage 2: replay demos' targets with the impedance controller: one `recording`, a
+    list of `recordings`, or every kinesthetic recording of `task` (with `label`, only
+    those labelled so); many are replayed in parallel."""
 
-    recording: RecordingRef
+    recording: RecordingRef | None = None
+    recordings: list[RecordingRef] | None = Field(None, min_length=1, max_length=10_000)
+    task: TaskName | None = None
+    label: LabelFilter | None = Field(None, description="with task: only demos labelled so")
     k_f: KF = K_F_DEFAULT
     targets: TargetKind = "force_informed"
     images: bool = False
 
+    @model_validator(mode="after")
+    def _one_selection(self) -> ReplayParams:
+        given = [n for n in ("recording", "recordings", "task") if getattr(self, n) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                f"give exactly one of recording, recordings or task (got {given or 'none'})"
+            )
+        if self.label is not None and self.task is None:
+            raise ValueError("label filters the demos of a task: give task too")
+        return self
+
 
 class SweepParams(_Params):
-    """The k_f sensitivity sweep of one demo; `workers` None = all cores."""
+    """The k_f sensitivity sweep of one demo; `workers` None = all the backend's CPUs."""
 
     recording: RecordingRef
     workers: int | None = Field(None, ge=1, le=256)
+    step: float = Field(
+        K_F_STEP, ge=1e-5, le=0.01, allow_inf_nan=False,
+        description="k_f step (m/N); the paper's 0.0001, coarser for a quick look",
+    )  # fmt: skip
 
 
 class TrainParams(_Params):
@@ -209,17 +234,28 @@ def _collect(p: CollectParams, ctx: JobContext) -> dict[str, Any]:
 
 
 def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
-    return {
-        "recording": _recording(ctx.data_dir, p.recording),
-        "out_dir": ctx.data_dir,
-        "k_f": p.k_f,
-        "targets": p.targets,
-        "images": p.images,
-    }
+    chosen: dict[str, Any]
+    if p.recording is not None:
+        chosen = {"recording": _recording(ctx.data_dir, p.recording)}
+    elif p.recordings is not None:
+        chosen = {"recordings": [_recording(ctx.data_dir, r) for r in p.recordings]}
+    else:
+        task = str(p.task)
+        found = catalog.find(ctx.data_dir, task, stage="kinesthetic", label=p.label)
+        if not found:
+            which = f" labelled {p.label}" if p.label else ""
+            raise ConfigError(f"no kinesthetic recordings of {task}{which} to replay")
+        chosen = {"recordings": found}
+    return {**chosen, "out_dir": ctx.data_dir, "k_f": p.k_f, "targets": p.targets,
+            "images": p.images}  # fmt: skip
 
 
 def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
-    return {"recording": _recording(ctx.data_dir, p.recording), "workers": p.workers}
+    return {
+        "recording": _recording(ctx.data_dir, p.recording),
+        "workers": p.workers,
+        "step": p.step,
+    }
 
 
 def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
@@ -268,7 +304,11 @@ def default_kinds() -> JobKinds:
                 "Stage-1 demos",
             ),
             JobKind(
-                "replay", ReplayParams, "dexforce_core.pipeline:replay", _replay, "Stage-2 replay"
+                "replay",
+                ReplayParams,
+                "dexforce_core.pipeline:replay_job",
+                _replay,
+                "Stage-2 replays",
             ),
             JobKind(
                 "sweep", SweepParams, "dexforce_core.pipeline:sweep", _sweep, "k_f sensitivity"

@@ -1,7 +1,8 @@
 """`Services`: the application services one server process runs, shared by REST and UI.
 
 `build_services(settings)` wires a `RecordingStore`, a `JobRunner` (local worker
-processes unless an executor is given) and a `LiveSession` over one data dir. The
+processes, Ray tasks with `settings.executor == "ray"`, or the executor given) and a
+`LiveSession` over one data dir. The
 studio UI receives the same object in-process; neither face owns them.
 """
 
@@ -47,7 +48,13 @@ def build_services(
     executor: Executor | None = None,
     live_adapter: Callable[[], LiveAdapter] | None = None,
 ) -> Services:
-    """The services of one data dir (not started: see `Services.start`)."""
+    """The services of one data dir (not started: see `Services.start`). With
+    `settings.executor == "ray"` and no `executor`, jobs run on a `RayExecutor`, which
+    connects (or starts a local Ray) and probes the cluster's nodes now."""
+    if executor is None and settings.executor == "ray":
+        from server.ray_executor import RayExecutor
+
+        executor = RayExecutor(settings.ray_address, data_dir=settings.data_dir)
     store = RecordingStore(settings.data_dir)
     context = JobContext(data_dir=settings.data_dir, recordings=store.paths)
     runner = JobRunner(context, settings.max_workers, kinds=kinds, executor=executor)

@@ -13,10 +13,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dexforce_core.errors import ConfigError
+from dexforce_core.raycluster import check_address
+from dexforce_core.validate import choice
 
 TOKEN_ENV = "DEXFORCE_TOKEN"
 LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
 MIB = 1024 * 1024
+EXECUTORS = ("local", "ray")
 
 
 def _env_token() -> str | None:
@@ -47,6 +50,9 @@ class Settings:
             (e.g. the machine's DNS name when binding 0.0.0.0).
         max_upload_bytes: request body cap (uploads included), bytes.
         max_workers: job worker processes running at once.
+        executor: where jobs run: "local" (a process per job) or "ray" (Ray tasks).
+        ray_address: with "ray": "auto" or the head's HOST:PORT; None starts a local
+            Ray on loopback.
     """
 
     host: str = "127.0.0.1"
@@ -56,6 +62,8 @@ class Settings:
     extra_hosts: tuple[str, ...] = ()
     max_upload_bytes: int = 256 * MIB
     max_workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    executor: str = "local"
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "data_dir", Path(self.data_dir))
@@ -68,6 +76,11 @@ class Settings:
             raise ConfigError(f"max_upload_bytes must be >= 1, got {self.max_upload_bytes!r}")
         if not isinstance(self.max_workers, int) or self.max_workers < 1:
             raise ConfigError(f"max_workers must be >= 1, got {self.max_workers!r}")
+        choice("executor", self.executor, EXECUTORS)
+        if self.ray_address is not None:
+            if self.executor != "ray":
+                raise ConfigError("ray_address (--ray-address) needs the ray executor")
+            check_address(self.ray_address)
         if not is_loopback(self.host) and not self.token:
             raise ConfigError(
                 f"refusing to bind {self.host!r} without a token: set --token or "

@@ -1,8 +1,9 @@
 """The code that runs inside a job's worker process (see `server.executor`).
 
-Kept free of FastAPI and SQLite so a spawned worker imports little before the job's
-own function. Messages sent to the parent over the pipe, all picklable and small:
-("progress", fraction, message), then ("result", json_dict) or ("error", message).
+Kept free of FastAPI and SQLite so a spawned worker (or a Ray worker, see
+`server.ray_executor`) imports little before the job's own function. Messages sent to
+the parent over the pipe, all picklable and small: ("progress", fraction, message),
+then ("result", json_dict) or ("error", message).
 """
 
 from __future__ import annotations
@@ -36,7 +37,15 @@ def worker_main(conn: Connection, fn_path: str, kwargs: dict[str, Any]) -> None:
     """Process entry: run the job function and send its outcome over `conn`."""
     if hasattr(os, "setpgrp"):
         os.setpgrp()  # lead a process group so cancel also stops the job's own children
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s job %(name)s: %(message)s")
+    try:
+        conn.send(run_job(fn_path, kwargs, throttled(lambda f, m: conn.send(("progress", f, m)))))
+    finally:
+        conn.close()
+
+
+def throttled(send: Callable[[float, str], None]) -> Callable[..., None]:
+    """A job's `progress(fraction, message)`: clamped to [0, 1], sent to `send` at most
+    every PROGRESS_INTERVAL_S (the end, fraction 1, always)."""
     last = 0.0
 
     def progress(fraction: float, message: str = "") -> None:
@@ -46,8 +55,17 @@ def worker_main(conn: Connection, fn_path: str, kwargs: dict[str, Any]) -> None:
             return
         last = now
         f = float(fraction) if math.isfinite(float(fraction)) else 0.0
-        conn.send(("progress", min(max(f, 0.0), 1.0), str(message)[:500]))
+        send(min(max(f, 0.0), 1.0), str(message)[:500])
 
+    return progress
+
+
+def run_job(fn_path: str, kwargs: dict[str, Any], progress: Callable[..., None]) -> tuple[str, Any]:
+    """Run `fn_path(**kwargs, progress=progress)`: ("result", JSON dict) or ("error", text).
+
+    Every executor runs jobs through this, so a job's result and its failure message
+    read the same wherever it ran."""
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s job %(name)s: %(message)s")
     try:
         try:
             fn = resolve(fn_path)
@@ -56,14 +74,12 @@ def worker_main(conn: Connection, fn_path: str, kwargs: dict[str, Any]) -> None:
                 f"{fn_path} is not available in this installation ({exc})"
             ) from None
         result = fn(**kwargs, progress=progress)
-        conn.send(("result", jsonable(result if isinstance(result, dict) else {"value": result})))
+        return "result", jsonable(result if isinstance(result, dict) else {"value": result})
     except DexForceError as exc:
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return "error", f"{type(exc).__name__}: {exc}"
     except BaseException as exc:  # report everything, including SystemExit from a job
         log.exception("job %s raised", fn_path)
-        conn.send(("error", f"{type(exc).__name__}: {exc}"[:2000]))
-    finally:
-        conn.close()
+        return "error", f"{type(exc).__name__}: {exc}"[:2000]
 
 
 def jsonable(value: Any) -> Any:
