@@ -5,6 +5,8 @@
 - "Run Stage 2" submits a `replay` job of the loaded Stage-1 demo with the current
   k_f; when it succeeds the outcome is shown and the replay is loaded together with
   its source, so both play on one timeline.
+- "Replay all" submits one `replay` job of every successful Stage-1 demo of the loaded
+  demo's task at the current k_f (replayed in parallel) and shows the outcome counts.
 - "Sweep k_f" submits a `sweep` job and plots each trial's outcome against k_f with
   the permissible range it found.
 """
@@ -49,6 +51,9 @@ class TuningPanel:
         )
         with gui.add_folder("Stage 2 replay"):
             self.replay_button = gui.add_button("Run Stage 2", icon=viser.Icon.PLAYER_PLAY)
+            self.replay_all_button = gui.add_button(
+                "Replay all", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="every successful demo"
+            )
             self.replay_progress = JobProgress(server)
         with gui.add_folder("k_f sensitivity"):
             self.sweep_button = gui.add_button("Sweep k_f", icon=viser.Icon.ADJUSTMENTS_HORIZONTAL)
@@ -76,6 +81,10 @@ class TuningPanel:
         @self.replay_button.on_click
         def _(_event) -> None:
             self.run_stage2()
+
+        @self.replay_all_button.on_click
+        def _(_event) -> None:
+            self.replay_all()
 
         @self.sweep_button.on_click
         def _(_event) -> None:
@@ -117,6 +126,32 @@ class TuningPanel:
         made = result.get("outputs", {}).get("recordings", [])
         if made:
             self.c.load_recording(made[0]["task"], made[0]["id"])
+
+    def replay_all(self) -> JobRecord | None:
+        """Submit the batch replay of the loaded demo's task (its successful demos)."""
+        demo = self.c.stage1_track()
+        if demo is None:
+            self.replay_progress.fail("Load a Stage-1 recording: Replay all replays its task.")
+            return None
+        params = {"task": demo.task, "label": "success", "k_f": self.k_f}
+        try:
+            job = self.jobs.submit("replay", params)
+        except DexForceError as exc:
+            self.replay_progress.fail(str(exc))
+            return None
+        self.replay_progress.show(job)
+        watch(self.jobs, job.id, self.replay_progress.show, self._replay_all_done)
+        return job
+
+    def _replay_all_done(self, job: JobRecord) -> None:
+        if job.state != "succeeded" or not job.result:
+            self.c.notify("Replay all did not run", job.message or job.state, error=True)
+            return
+        r = job.result
+        said = ", ".join(f"{n} {label}" for label, n in r.get("counts", {}).items() if n)
+        self.replay_progress.status.content = (
+            f"**Replayed {r.get('n', 0)} demos** at k_f = {r.get('k_f', 0):g} m/N: {said}"
+        )
 
     # -- sweep -------------------------------------------------------------------------
 

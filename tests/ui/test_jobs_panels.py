@@ -40,6 +40,20 @@ def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
     eventually(both_stages_plotted, what="both stages' forces in the chart")
 
 
+def test_replay_all_replays_the_tasks_successful_demos(studio, probe):
+    probe.click(studio.tuning.replay_all_button)  # nothing loaded yet: says what to do
+    eventually(
+        lambda: "Load a Stage-1" in studio.tuning.replay_progress.status.content, what="hint"
+    )
+    studio.load_recording(TASK, DEMO)
+    probe.click(studio.tuning.replay_all_button)
+    status = studio.tuning.replay_progress.status
+    eventually(lambda: "Replayed 1 demos" in status.content, timeout=90, what="the counts")
+    assert "1 success" in status.content and "k_f = 0.0045" in status.content
+    (made,) = studio.services.store.list(task=TASK, stage="replay")
+    assert made.meta.source_id == DEMO
+
+
 def test_sweep_result_is_plotted_with_its_range(studio):
     panel: TuningPanel = studio.tuning
     trials = [[0.004, "success", ""], [0.0045, "success", ""], [0.005, "partial", ""]]
