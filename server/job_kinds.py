@@ -14,8 +14,8 @@ store lists them):
            (per-recording outcomes); `task` + `label` select a task's kinesthetic demos
 - sweep    `dexforce_core.pipeline:sweep(recording, workers, step)`
 - train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
-           epochs, seed, resume, size, batch_size, goal)`: recordings = Stage-2 paths,
-           out_dir = policies/<run>
+           epochs, seed, resume, size, batch_size, goal, nproc, precision)`:
+           recordings = Stage-2 paths, out_dir = policies/<run>
 - evaluate `dexforce_core.learn.runs:evaluate(checkpoint, out_dir, n, variant, seed)`:
            checkpoint = the run folder policies/<run>, out_dir = the data dir
 """
@@ -27,7 +27,7 @@ import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
@@ -164,6 +164,8 @@ class TrainParams(_Params):
     goal: bool = Field(
         True, description="state variants observe the task's goal marker, as the image does"
     )
+    nproc: int = Field(1, ge=1, le=64, description="data-parallel ranks (torchrun): GPUs or CPUs")
+    precision: Literal["fp32", "bf16"] = Field("fp32", description="bf16: autocast on GPUs")
 
 
 class EvaluateParams(_Params):
@@ -272,7 +274,10 @@ def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
         raise ConfigError(str(exc)) from None
     if p.resume and not out.is_dir():
         raise ConfigError(f"cannot resume policy run {run!r}: it does not exist")
-    fields = ("observation", "action", "epochs", "seed", "resume", "size", "batch_size", "goal")
+    fields = (
+        "observation", "action", "epochs", "seed", "resume", "size", "batch_size", "goal",
+        "nproc", "precision",
+    )  # fmt: skip
     return {"recordings": paths, "out_dir": out, **{f: getattr(p, f) for f in fields}}
 
 

@@ -31,6 +31,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--threads", type=int, default=None, help="torch threads (1 is fastest on a busy CPU)"
     )
     p.add_argument(
+        "--nproc", type=int, default=1,
+        help="data-parallel ranks under torchrun: one per GPU (NCCL), or CPU processes (gloo)",
+    )  # fmt: skip
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N (default: auto)")
+    p.add_argument(
+        "--precision", default="fp32", choices=("fp32", "bf16"), help="bf16: autocast (GPUs)"
+    )
+    p.add_argument(
         "--no-goal",
         dest="goal",
         action="store_false",
@@ -78,6 +86,9 @@ def _train(args: argparse.Namespace) -> int:
         threads=args.threads,
         goal=args.goal,
         limit=args.limit,
+        nproc=args.nproc,
+        device=args.device,
+        precision=args.precision,
     )
     summary.pop("recordings", None)
     print(json.dumps(summary))

@@ -22,6 +22,8 @@ from dexforce_core.learn.checkpoint import load_policy, read_config
 from dexforce_core.learn.config_json import from_json_dict
 from dexforce_core.learn.data import load_episodes
 from dexforce_core.learn.dataset import DatasetCfg, EpisodeDataset
+from dexforce_core.learn.distributed import Dist
+from dexforce_core.learn.launch import run_torchrun
 from dexforce_core.learn.policy import DiffusionPolicyCfg
 from dexforce_core.learn.rollout import policy_rollout
 from dexforce_core.learn.train import TrainCfg, train
@@ -35,6 +37,12 @@ from dexforce_core.validate import check_int, choice
 Progress = Callable[[float, str], None]
 EVAL_SEED0 = 10_000  # evaluation configurations are disjoint from demo seeds 0..N
 RUN_FILE = "run.json"
+MAX_NPROC = 64
+_LAUNCH_ARGS = (
+    "recordings", "out_dir", "observation", "action", "epochs", "seed", "resume", "size",
+    "batch_size", "threads", "goal", "limit", "nproc", "device", "precision",
+)  # fmt: skip
+"""train_policy's arguments a torchrun rank gets (all but the callbacks)."""
 
 
 def _noop(fraction: float, message: str) -> None:
@@ -55,17 +63,32 @@ def train_policy(
     threads: int | None = None,
     goal: bool = True,
     limit: int | None = None,
+    nproc: int = 1,
+    device: str = "auto",
+    precision: str = "fp32",
     progress: Progress | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> dict:
     """Train a Diffusion Policy on the successful Stage-2 recordings among `recordings` (one
     task; the first `limit` of them when given); returns a summary. Progress messages read
     `epoch=E/N loss=L eta_s=S`. `goal=False` hides the task's goal marker from state
-    observations."""
+    observations. `nproc` > 1 trains data-parallel on that many ranks under torchrun
+    (`learn.launch`; GPUs with NCCL, else CPU processes with gloo): the same steps and
+    schedule, each global batch split across the ranks. `device` "auto" picks CUDA when
+    there is one; `precision` "bf16" trains under bf16 autocast."""
     choice("model size", size, MODEL_SIZES)
     if limit is not None:
         check_int("limit", limit, lo=1)
+    check_int("nproc", nproc, lo=1, hi=MAX_NPROC)
+    tcfg = TrainCfg(
+        epochs=epochs, batch_size=batch_size, seed=seed, num_threads=threads, device=device,
+        precision=precision,
+    )  # fmt: skip
     progress = progress or _noop
+    if nproc > 1 and Dist.current().world == 1:
+        return run_torchrun(
+            {k: v for k, v in locals().items() if k in _LAUNCH_ARGS}, nproc, progress
+        )
     metas = [read_meta(p) for p in recordings]
     skipped = [
         Path(p).name for p, m in zip(recordings, metas, strict=True) if m.success != "success"
@@ -84,7 +107,8 @@ def train_policy(
         size, dataset.state_dim, dataset.action_dim, dataset.image_shape
     )
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if Dist.current().main:
+        out.mkdir(parents=True, exist_ok=True)
     run_info = {
         "task": tasks.pop(),
         "observation": observation,
@@ -93,7 +117,8 @@ def train_policy(
         "goal": goal,
         "recordings": [Path(p).name for p in recordings],
     }
-    (out / RUN_FILE).write_text(json.dumps(run_info, indent=2) + "\n")
+    if Dist.current().main:
+        (out / RUN_FILE).write_text(json.dumps(run_info, indent=2) + "\n")
 
     def report(p: dict) -> None:
         progress(
@@ -101,7 +126,6 @@ def train_policy(
             f"epoch={p['epoch']}/{epochs} loss={p['loss']:.5f} eta_s={p['eta_s']:.0f}",
         )
 
-    tcfg = TrainCfg(epochs=epochs, batch_size=batch_size, seed=seed, num_threads=threads)
     result = train(
         dataset, pcfg, dcfg, tcfg, out, progress=report, resume=resume, should_stop=should_stop
     )
@@ -115,6 +139,7 @@ def train_policy(
         "windows": len(dataset),
         "episodes": len(episodes),
         "skipped_unsuccessful": skipped,
+        "nproc": Dist.current().world,
         **run_info,
     }
 

@@ -6,9 +6,13 @@ The learning rate at optimisation step s (0-based) of S total steps is
     lr(s) = lr * 0.5 (1 + cos(pi * min(1, (s - W) / (S - W))))  after,
 
 diffusers' `get_cosine_schedule_with_warmup`. It is a pure function of the global step,
-so a resumed run continues the schedule exactly. Each epoch reseeds the shuffling and
-the noise with `(seed, epoch)`, so stopping at an epoch boundary and resuming gives
-the same weights as an uninterrupted run on the same device.
+so a resumed run continues the schedule exactly. Each epoch reseeds the shuffling with
+`(seed, epoch)` and the noise with `(seed, epoch, rank)`, so stopping at an epoch
+boundary and resuming gives the same weights as an uninterrupted run on the same
+device. Under torchrun the same loop runs data-parallel (`learn.distributed`).
+
+On CUDA the image encoder runs channels_last, and `precision="bf16"` runs the loss
+under bf16 autocast (weights and optimiser stay fp32).
 """
 
 from __future__ import annotations
@@ -21,16 +25,25 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
+from torch import nn
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.learn import checkpoint as ckpt
 from dexforce_core.learn import metrics as run_metrics
 from dexforce_core.learn.dataset import DatasetCfg, EpisodeDataset
+from dexforce_core.learn.distributed import (
+    PRECISIONS,
+    Dist,
+    noise_seed,
+    rank_batch,
+    step_summary,
+    wrap,
+)
 from dexforce_core.learn.ema import Ema
 from dexforce_core.learn.features import Episode
 from dexforce_core.learn.normalizer import MinMaxNormalizer
 from dexforce_core.learn.policy import DiffusionPolicy, DiffusionPolicyCfg
-from dexforce_core.validate import check_int, finite_float
+from dexforce_core.validate import check_int, choice, finite_float
 
 log = logging.getLogger(__name__)
 Progress = Callable[[dict], None]
@@ -51,6 +64,7 @@ class TrainCfg:
     device: str = "auto"
     num_threads: int | None = None
     progress_every_s: float = 1.0
+    precision: str = "fp32"
 
     def __post_init__(self) -> None:
         check_int("epochs", self.epochs, lo=1)
@@ -69,13 +83,16 @@ class TrainCfg:
         if self.num_threads is not None:
             check_int("num_threads", self.num_threads, lo=1)
         finite_float("progress_every_s", self.progress_every_s, lo=0.0)
+        choice("precision", self.precision, PRECISIONS)
 
-    def resolve_device(self) -> torch.device:
-        if self.device == "auto":
-            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-        if self.device.startswith("cuda") and not torch.cuda.is_available():
+    def resolve_device(self, local_rank: int = 0) -> torch.device:
+        """The device; a rank of a multi-GPU run gets GPU `local_rank` for "auto"/"cuda"."""
+        name = self.device
+        if name == "auto":
+            name = "cuda" if torch.cuda.is_available() else "cpu"
+        if name.startswith("cuda") and not torch.cuda.is_available():
             raise ConfigError(f"device {self.device!r} asked for, but CUDA is not available")
-        return torch.device(self.device)
+        return torch.device("cuda", local_rank) if name == "cuda" else torch.device(name)
 
 
 def lr_at(step: int, cfg: TrainCfg, total_steps: int) -> float:
@@ -94,12 +111,21 @@ def make_optimizer(policy: DiffusionPolicy, cfg: TrainCfg) -> torch.optim.AdamW:
 
 
 def train_step(
-    policy: DiffusionPolicy, optimizer: torch.optim.Optimizer, ema: Ema, batch: dict
+    policy: DiffusionPolicy,
+    optimizer: torch.optim.Optimizer,
+    ema: Ema,
+    batch: dict,
+    model: nn.Module | None = None,
+    weight: float = 1.0,
 ) -> float:
-    """One optimisation step on `batch` (then the EMA update); returns the loss."""
-    loss = policy.compute_loss(batch)
+    """One optimisation step on `batch` (then the EMA update); returns the loss.
+
+    `model(batch)` gives the loss when given (the DDP-wrapped `LossModule`, whose
+    forward arms the gradient sync), else `policy.compute_loss`; the backward pass
+    uses the loss times `weight` (a rank's share of the global batch)."""
+    loss = model(batch) if model is not None else policy.compute_loss(batch)
     optimizer.zero_grad(set_to_none=True)
-    loss.backward()
+    (loss * weight if weight != 1.0 else loss).backward()
     optimizer.step()
     ema.step(policy)
     return loss.item()
@@ -127,6 +153,8 @@ class _Run:
     directory: Path
     configs: dict
     total_steps: int
+    model: nn.Module
+    dist: Dist
     epoch: int = 0
     step: int = 0
     history: list[dict] = field(default_factory=list)
@@ -160,7 +188,7 @@ def train(
     while run.epoch < train_cfg.epochs and not stopped:
         stopped = _run_epoch(run, progress, should_stop)
         last = run.epoch == train_cfg.epochs
-        if stopped or last or run.epoch % train_cfg.checkpoint_every == 0:
+        if run.dist.main and (stopped or last or run.epoch % train_cfg.checkpoint_every == 0):
             _save(run)
     losses = [row["loss"] for row in run.history]
     return TrainResult(run.directory, run.epoch, run.step, losses, stopped)
@@ -190,24 +218,28 @@ def _setup(
     has_checkpoint = (directory / ckpt.WEIGHTS_FILE).exists()
     if has_checkpoint and not resume:
         raise ConfigError(f"{directory} already holds a checkpoint; resume it or pick a new dir")
-    device = cfg.resolve_device()
+    dist = Dist.current()
+    device = cfg.resolve_device(dist.local_rank)
     torch.manual_seed(cfg.seed)
     normalizer = MinMaxNormalizer.fit(dataset.normalizer_data())
     policy = DiffusionPolicy(policy_cfg, normalizer).to(device)
+    if device.type == "cuda" and policy.obs_encoder.resnet is not None:
+        policy.obs_encoder.resnet.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     optimizer = make_optimizer(policy, cfg)
     steps_per_epoch = math.ceil(len(dataset) / cfg.batch_size)
     run = _Run(
         policy, Ema(policy), optimizer, dataset, cfg, device, directory,
         configs={"dataset": dataset.cfg, "train": cfg},
         total_steps=steps_per_epoch * cfg.epochs,
+        model=wrap(policy, dist, device, cfg.precision), dist=dist,
     )  # fmt: skip
     if resume and has_checkpoint:
         run.epoch, run.step = ckpt.restore_training(directory, policy, run.ema, optimizer)
         run.history = run_metrics.read_history(directory)[: run.epoch]
         log.info("resuming %s at epoch %d, step %d", directory, run.epoch, run.step)
     log.info(
-        "training %d windows on %s: %d epochs x %d steps", len(dataset), device,
-        cfg.epochs, steps_per_epoch,
+        "training %d windows on %s (rank %d of %d): %d epochs x %d steps", len(dataset), device,
+        dist.rank, dist.world, cfg.epochs, steps_per_epoch,
     )  # fmt: skip
     return run
 
@@ -230,25 +262,29 @@ def _check_policy_fits(cfg: DiffusionPolicyCfg, dataset: EpisodeDataset) -> None
 def _run_epoch(
     run: _Run, progress: Progress | None, should_stop: Callable[[], bool] | None
 ) -> bool:
-    """One pass over the shuffled windows; returns True if `should_stop` asked to stop."""
-    cfg, policy = run.cfg, run.policy
+    """One pass over the shuffled windows; returns True if `should_stop` asked to stop
+    (on any rank)."""
+    cfg, policy, dist = run.cfg, run.policy, run.dist
     torch.manual_seed(cfg.seed * 1_000_003 + run.epoch)
-    order = torch.randperm(len(run.dataset))
+    order = torch.randperm(len(run.dataset))  # the same on every rank
+    torch.manual_seed(noise_seed(cfg.seed, run.epoch, dist.rank))
     policy.train()
     t0, last_report, total, count, stop = time.monotonic(), 0.0, 0.0, 0, False
     for start in range(0, len(order), cfg.batch_size):
-        batch = _to(run.dataset.get_batch(order[start : start + cfg.batch_size]), run.device)
+        mine, weight = rank_batch(order[start : start + cfg.batch_size], dist)
+        batch = _to(run.dataset.get_batch(mine), run.device)
         for group in run.optimizer.param_groups:
             group["lr"] = lr_at(run.step, cfg, run.total_steps)
-        loss = train_step(policy, run.optimizer, run.ema, batch)
+        loss = train_step(policy, run.optimizer, run.ema, batch, run.model, weight)
+        asked = should_stop is not None and should_stop()
+        loss, stop = step_summary(loss, weight, asked, dist, run.device)
         run.step += 1
         run.steps_this_run += 1
         total, count = total + loss, count + 1
-        stop = should_stop is not None and should_stop()
         if stop and start + cfg.batch_size < len(order):
             return True  # mid-epoch: the epoch is not counted and is redone on resume
         now = time.monotonic()
-        if progress is not None and now - last_report >= cfg.progress_every_s:
+        if progress is not None and dist.main and now - last_report >= cfg.progress_every_s:
             last_report = now
             progress(_progress(run, run.epoch + 1, total / count))
     run.epoch += 1
@@ -257,7 +293,7 @@ def _run_epoch(
          "seconds": time.monotonic() - t0}
     )  # fmt: skip
     log.info("epoch %d/%d loss %.5f", run.epoch, cfg.epochs, total / count)
-    if progress is not None:
+    if progress is not None and dist.main:
         progress(_progress(run, run.epoch, total / count))
     return stop
 
@@ -279,7 +315,7 @@ def _progress(run: _Run, epoch: int, loss: float) -> dict:
 def _to(batch: dict, device: torch.device) -> dict:
     if device.type == "cpu":
         return batch
-    obs = {k: v.to(device, non_blocking=True) for k, v in batch["obs"].items()}
+    obs = {k: v.pin_memory().to(device, non_blocking=True) for k, v in batch["obs"].items()}
     return {"obs": obs, "action": batch["action"].to(device, non_blocking=True)}
 
 
