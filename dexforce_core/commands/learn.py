@@ -54,6 +54,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=30)
     p.add_argument("--variant", default="default")
     p.add_argument("--seed", type=int, default=10_000)
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N (default: auto)")
+    p.add_argument(
+        "--batch", type=int, default=None,
+        help="rollouts stepped in lockstep, one batched inference each step (default on CUDA: 16)",
+    )  # fmt: skip
     add_pool_arguments(p)
     p.set_defaults(func=_evaluate)
 
@@ -106,6 +111,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         n=args.n,
         variant=args.variant,
         seed=args.seed,
+        device=args.device,
+        batch=args.batch,
         **pool_options(args),
     )
     print(json.dumps({k: v for k, v in result.items() if k != "recordings"}))

@@ -209,21 +209,25 @@ class DiffusionPolicy(nn.Module):
 
     @torch.inference_mode()
     def predict_action(
-        self, obs: dict[str, torch.Tensor], generator: torch.Generator | None = None
+        self,
+        obs: dict[str, torch.Tensor],
+        generator: torch.Generator | None = None,
+        noise: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         """Sample actions: `action (B, Ta, Da)` and `action_pred (B, horizon, Da)`.
 
         `action` are the `n_action_steps` to execute, starting at the last observed step.
-        `generator` (a CPU generator) makes the initial noise reproducible. `obs` may be
-        on the CPU; the outputs are on the policy's device. Call `.eval()` first
-        (`load_policy` does) so images are centre-cropped, not randomly.
+        `generator` (a CPU generator) makes the initial noise reproducible; `noise`
+        `(B, horizon, Da)` gives it outright (a batch of rollouts, each with its own
+        generator). `obs` may be on the CPU; the outputs are on the policy's device.
+        Call `.eval()` first (`load_policy` does) so images are centre-cropped.
         """
         device = self.unet.film.weight.device
         cond = self.encode_obs({k: v.to(device) for k, v in obs.items()})
         film_cond = self.unet.film_cond(cond)
         film_step = self.unet.film_step(self.sampler.timesteps.to(device))
         shape = (cond.shape[0], self.cfg.horizon, self.cfg.action_dim)
-        x = torch.randn(shape, generator=generator).to(device)
+        x = (noise if noise is not None else torch.randn(shape, generator=generator)).to(device)
         denoise = self.unet.denoiser()
         for i in range(len(self.sampler)):
             eps = denoise(x, film_cond + film_step[i])

@@ -3,6 +3,7 @@
 The policy sees observations at 10 Hz (every `stride` 30 Hz frames), outputs a chunk of
 fingertip targets, and the first `n_action_steps` are executed, each held for one
 10 Hz step, by the impedance controller; every 30 Hz frame is recorded.
+`policy_rollouts` steps several rollouts in lockstep and plans for them in one batch.
 """
 
 from __future__ import annotations
@@ -35,15 +36,23 @@ class PolicyActor:
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         """Observation of this 10 Hz step -> targets (n, 3) to hold until the next one."""
+        if self.observe(obs):
+            plan_together([self])
+        return self.next_targets()
+
+    def observe(self, obs: dict[str, np.ndarray]) -> bool:
+        """Add this step's observation; True when the action queue needs a new plan."""
         self.history.append(obs)
         while len(self.history) < self.cfg.n_obs_steps:
             self.history.appendleft(self.history[0])  # pad the start by repeating
-        if not self.queue:
-            for a in self._plan():
-                self.queue.append(a)
+        return not self.queue
+
+    def next_targets(self) -> np.ndarray:
         return self.queue.popleft().reshape(len(self.fingers), 3)
 
-    def _plan(self) -> np.ndarray:
+    def plan_input(self) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+        """The policy's inputs for a plan from the history (batch 1), and its noise
+        `(1, horizon, Da)` drawn from this actor's generator."""
         ep = {k: np.stack([h[k] for h in self.history]) for k in self.history[0]}
         ep["t"] = np.arange(len(self.history), dtype=float)
         state = features.state_features(
@@ -53,9 +62,78 @@ class PolicyActor:
         if self.cfg.uses_image:
             img = torch.from_numpy(ep["image"]).permute(0, 3, 1, 2).float() / 255.0
             obs["image"] = img[None]
-        with torch.inference_mode():
-            action = self.policy.predict_action(obs, generator=self.generator)["action"]
-        return action[0].cpu().numpy().astype(np.float64)
+        pcfg = self.policy.cfg
+        noise = torch.randn((1, pcfg.horizon, pcfg.action_dim), generator=self.generator)
+        return obs, noise
+
+    def accept(self, action: np.ndarray) -> None:
+        """Queue a plan's actions `(Ta, Da)`."""
+        self.queue.extend(action)
+
+
+def plan_together(actors: list[PolicyActor]) -> None:
+    """One batched `predict_action` for every actor that needs a plan (they share a
+    policy); each keeps its own noise, so a plan does not depend on its batch-mates."""
+    inputs = [a.plan_input() for a in actors]
+    obs = {k: torch.cat([o[k] for o, _ in inputs]) for k in inputs[0][0]}
+    noise = torch.cat([n for _, n in inputs])
+    with torch.inference_mode():
+        action = actors[0].policy.predict_action(obs, noise=noise)["action"]
+    for actor, row in zip(actors, action.cpu().numpy().astype(np.float64), strict=True):
+        actor.accept(row)
+
+
+class _Rollout:
+    """One rollout's state while it runs: scene, controller, camera, frames, actor."""
+
+    def __init__(
+        self, env: TaskEnv, policy: DiffusionPolicy, cfg: DatasetCfg, seed: int, extra_s: float
+    ) -> None:
+        env.reset(seed=seed)
+        self.env, self.cfg = env, cfg
+        self.ctl = env.use_impedance()
+        self.camera = WristCamera(env.model, env.info.image_size) if cfg.uses_image else None
+        self.frames = FrameCollector(env, self.camera)
+        self.actor = PolicyActor(policy, cfg, len(env.info.fingers), seed)
+        self.obj = primary_object(env.info.name)
+        self.goal = env.task.goal(env.init)
+        self.n_steps = int(round((env.task.episode_s(env.init) + extra_s) * FRAME_HZ / cfg.stride))
+        self.outcome: Outcome | None = None
+
+    def observe(self) -> bool:
+        """Sense this 10 Hz step; True when the actor needs a plan."""
+        sensed = self.env.sense()
+        obs = {"x_o": sensed["x_o"], "f": sensed["f"], "moment": sensed["moment"]}
+        if self.obj is not None:
+            pos, quat = self.env.object_poses()[self.obj]
+            obs["object_pose"] = np.concatenate([pos, quat])
+        if self.goal is not None:
+            obs["goal"] = self.goal
+        if self.camera is not None:
+            obs["image"] = self.camera.render(self.env.data)
+        return self.actor.observe(obs)
+
+    def step(self) -> None:
+        """Hold the actor's next targets for one 10 Hz step; divergence ends the rollout."""
+        x_d = self.actor.next_targets()
+        self.ctl.set_targets(self.env.data, x_d)
+        try:
+            for _ in range(self.cfg.stride):
+                self.frames.add(targets=x_d)
+                self.env.step_frame()
+        except SimulationDivergedError as exc:
+            self.outcome = Outcome("failure", f"simulation diverged: {exc}")
+
+    def episode(self) -> Episode:
+        if self.camera is not None:
+            self.camera.close()
+            self.camera = None
+        if self.outcome is None:
+            try:
+                self.outcome = self.env.outcome()
+            except SimulationDivergedError as exc:
+                self.outcome = Outcome("failure", f"simulation diverged: {exc}")
+        return self.frames.episode(self.outcome)
 
 
 def policy_rollout(
@@ -63,34 +141,30 @@ def policy_rollout(
 ) -> Episode:
     """Reset the task from `seed`, run the policy for the episode's length + `extra_s`,
     and judge the outcome. Divergence ends the rollout as a failure with the reason."""
-    env.reset(seed=seed)
-    ctl = env.use_impedance()
-    camera = WristCamera(env.model, env.info.image_size) if cfg.uses_image else None
-    frames = FrameCollector(env, camera)
-    actor = PolicyActor(policy, cfg, len(env.info.fingers), seed)
-    obj = primary_object(env.info.name)
-    goal = env.task.goal(env.init)
-    n_steps = int(round((env.task.episode_s(env.init) + extra_s) * FRAME_HZ / cfg.stride))
+    return policy_rollouts([env], policy, cfg, [seed], extra_s)[0]
+
+
+def policy_rollouts(
+    envs: list[TaskEnv],
+    policy: DiffusionPolicy,
+    cfg: DatasetCfg,
+    seeds: list[int],
+    extra_s: float = 1.0,
+) -> list[Episode]:
+    """`policy_rollout` for each (env, seed) pair, stepped in lockstep so that the
+    policy plans for all of them in one batch (the GPU path: one inference for many
+    rollouts). Each rollout keeps its own noise generator, seeded by its seed."""
+    runs = [
+        _Rollout(env, policy, cfg, seed, extra_s) for env, seed in zip(envs, seeds, strict=True)
+    ]
     try:
-        for _ in range(n_steps):
-            sensed = env.sense()
-            obs = {"x_o": sensed["x_o"], "f": sensed["f"], "moment": sensed["moment"]}
-            if obj is not None:
-                pos, quat = env.object_poses()[obj]
-                obs["object_pose"] = np.concatenate([pos, quat])
-            if goal is not None:
-                obs["goal"] = goal
-            if camera is not None:
-                obs["image"] = camera.render(env.data)
-            x_d = actor.act(obs)
-            ctl.set_targets(env.data, x_d)
-            for _ in range(cfg.stride):
-                frames.add(targets=x_d)
-                env.step_frame()
-        outcome = env.outcome()
-    except SimulationDivergedError as exc:
-        outcome = Outcome("failure", f"simulation diverged: {exc}")
+        for i in range(max(r.n_steps for r in runs)):
+            live = [r for r in runs if i < r.n_steps and r.outcome is None]
+            planning = [r.actor for r in live if r.observe()]
+            if planning:
+                plan_together(planning)
+            for r in live:
+                r.step()
     finally:
-        if camera is not None:
-            camera.close()
-    return frames.episode(outcome)
+        episodes = [r.episode() for r in runs]
+    return episodes

@@ -25,8 +25,9 @@ from dexforce_core.learn.dataset import DatasetCfg, EpisodeDataset
 from dexforce_core.learn.distributed import Dist
 from dexforce_core.learn.launch import run_torchrun
 from dexforce_core.learn.policy import DiffusionPolicyCfg
-from dexforce_core.learn.rollout import policy_rollout
+from dexforce_core.learn.rollout import policy_rollout, policy_rollouts
 from dexforce_core.learn.train import TrainCfg, train
+from dexforce_core.pipeline.episodes import Episode
 from dexforce_core.pipeline.files import write_episode
 from dexforce_core.pool import open_pool
 from dexforce_core.recording import read_meta
@@ -38,6 +39,8 @@ Progress = Callable[[float, str], None]
 EVAL_SEED0 = 10_000  # evaluation configurations are disjoint from demo seeds 0..N
 RUN_FILE = "run.json"
 MAX_NPROC = 64
+LOCKSTEP_BATCH = 16
+"""Rollouts planned in one batch on a GPU by default."""
 _LAUNCH_ARGS = (
     "recordings", "out_dir", "observation", "action", "epochs", "seed", "resume", "size",
     "batch_size", "threads", "goal", "limit", "nproc", "device", "precision",
@@ -153,19 +156,29 @@ def evaluate(
     seed: int = EVAL_SEED0,
     workers: int | None = None,
     backend: str | None = None,
+    device: str = "auto",
+    batch: int | None = None,
     progress: Progress | None = None,
 ) -> dict:
     """Closed-loop rollouts from `n` fixed initial configurations (seeds seed..seed+n-1),
-    each recorded and labelled; returns the counts. Rollouts run in parallel on an
-    episode pool (`workers`/`backend`, see dexforce_core.pool); each worker loads the
-    policy once and runs torch on one thread, so outcomes do not depend on the pool."""
+    each recorded and labelled; returns the counts.
+
+    On the CPU, rollouts run in parallel on an episode pool (`workers`/`backend`, see
+    dexforce_core.pool); each worker loads the policy once and runs torch on one
+    thread, so outcomes do not depend on the pool. On CUDA (`device` "auto" with a GPU,
+    or "cuda"), or with `batch`, `batch` rollouts (default min(n, 16)) run in lockstep
+    in this process and the policy plans for all of them in one batched inference.
+    """
     check_int("n", n, lo=1, hi=1000)
+    if batch is not None:
+        check_int("batch", batch, lo=1, hi=1000)
     run_dir = Path(checkpoint)
     if not (run_dir / RUN_FILE).is_file():
         raise NotFoundError(f"{run_dir} is not a policy run folder (no {RUN_FILE})")
     progress = progress or _noop
     info = json.loads((run_dir / RUN_FILE).read_text())
     dcfg = from_json_dict(DatasetCfg, read_config(run_dir)["dataset"])
+    dev = TrainCfg(device=device).resolve_device()
     counts = {"success": 0, "partial": 0, "failure": 0}
 
     def done(i: int, row: dict) -> None:
@@ -173,9 +186,13 @@ def evaluate(
         k = sum(counts.values())
         progress(k / n, f"rollout {k}/{n}: {row['outcome']} ({row['reason']})")
 
+    seeds = list(range(seed, seed + n))
     init = (str(run_dir), variant, str(out_dir))
-    with open_pool(_rollout_init, init, workers=workers, backend=backend, items=n) as pool:
-        rows = pool.map(_rollout_one, range(seed, seed + n), on_done=done)
+    if batch is not None or dev.type == "cuda":
+        rows = _lockstep(init, seeds, batch or min(n, LOCKSTEP_BATCH), dev, done)
+    else:
+        with open_pool(_rollout_init, init, workers=workers, backend=backend, items=n) as pool:
+            rows = pool.map(_rollout_one, seeds, on_done=done)
     result = {
         "run": run_dir.name,
         "task": info["task"],
@@ -193,12 +210,20 @@ def evaluate(
     return result
 
 
-def _rollout_init(run_dir: str, variant: str, out_dir: str) -> dict:
-    """A worker's state: the policy (EMA weights), its dataset config and the scene."""
-    torch.set_num_threads(1)  # a rollout per core; one thread also fixes the float sums
+def _rollout_init(
+    run_dir: str, variant: str, out_dir: str, device: torch.device | None = None
+) -> dict:
+    """A worker's state: the policy (EMA weights), its dataset config and the scene. A
+    pool worker (no `device`) runs torch on one thread: a rollout per core, and one
+    thread also fixes the float sums."""
+    if device is None:
+        torch.set_num_threads(1)
     info = json.loads((Path(run_dir) / RUN_FILE).read_text())
+    policy = load_policy(run_dir, ema=True, device=device or "cpu")
+    if device is not None and device.type == "cuda" and policy.obs_encoder.resnet is not None:
+        policy.obs_encoder.resnet.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     return {
-        "policy": load_policy(run_dir, ema=True),
+        "policy": policy,
         "dcfg": from_json_dict(DatasetCfg, read_config(run_dir)["dataset"]),
         "env": TaskEnv(info["task"], variant),
         "run": Path(run_dir).name,
@@ -208,8 +233,31 @@ def _rollout_init(run_dir: str, variant: str, out_dir: str) -> dict:
 
 def _rollout_one(w: dict, seed: int) -> dict:
     """One rollout from `seed`, recorded; its file and outcome."""
-    env, dcfg = w["env"], w["dcfg"]
-    ep = policy_rollout(env, w["policy"], dcfg, seed)
+    return _record(w, w["env"], seed, policy_rollout(w["env"], w["policy"], w["dcfg"], seed))
+
+
+def _lockstep(
+    init: tuple[str, str, str], seeds: list[int], batch: int, device: torch.device,
+    done: Callable,
+) -> list[dict]:  # fmt: skip
+    """Rollouts `batch` at a time in this process, the policy planning for each batch at
+    once (see `policy_rollouts`)."""
+    run_dir, variant, out_dir = init
+    w = _rollout_init(run_dir, variant, out_dir, device)
+    envs = [w["env"]] + [TaskEnv(w["env"].info.name, w["env"].variant) for _ in range(batch - 1)]
+    rows: list[dict] = []
+    for start in range(0, len(seeds), batch):
+        chunk = seeds[start : start + batch]
+        episodes = policy_rollouts(envs[: len(chunk)], w["policy"], w["dcfg"], chunk)
+        for env, s, ep in zip(envs, chunk, episodes, strict=False):
+            rows.append(_record(w, env, s, ep))
+            done(len(rows) - 1, rows[-1])
+    return rows
+
+
+def _record(w: dict, env: TaskEnv, seed: int, ep: Episode) -> dict:
+    """Write a rollout as a recording; its file and outcome."""
+    dcfg = w["dcfg"]
     path = new_recording_file(w["out_dir"], env.info.name, "rollout", seed)
     write_episode(
         ep, env, path, stage="rollout", seed=seed, source_id=w["run"],

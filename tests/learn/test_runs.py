@@ -100,3 +100,11 @@ def test_rollout_outcomes_do_not_depend_on_the_pool(replays, tmp_path, ray_clust
     for other in targets[1:]:  # the very same actions, wherever each rollout ran
         for a, b in zip(targets[0], other, strict=True):
             np.testing.assert_array_equal(a, b)
+    # The GPU path on the CPU: both rollouts in lockstep, one batched inference per plan;
+    # each keeps its own noise, so its first plan is the unbatched one up to float sums.
+    both = evaluate(tmp_path / "run", tmp_path / "lockstep", n=2, batch=2, device="cpu")
+    assert both["success"] + both["partial"] + both["failure"] == 2
+    for path, alone in zip(both["recordings"], targets[0], strict=True):
+        reader = RecordingReader(path, validate=True)
+        assert reader.meta.stage == "rollout" and reader.meta.seed in (10_000, 10_001)
+        np.testing.assert_allclose(reader.arrays()["targets"][:3], alone[:3], atol=1e-5)
