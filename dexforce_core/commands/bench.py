@@ -7,11 +7,14 @@ import importlib
 import json
 from pathlib import Path
 
+from dexforce_core.commands.pipeline import add_pool_arguments, pool_options
+
 BENCHES = {
     "sim": "dexforce_core.bench.sim",
     "recording": "dexforce_core.bench.recording",
     "tasks": "dexforce_core.bench.tasks",
     "learn": "dexforce_core.bench.learn",
+    "scale": "dexforce_core.bench.scale",
 }
 
 
@@ -28,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--variant", help="bench tasks: this task variant (e.g. ood) for the tasks that have it"
     )
+    add_pool_arguments(p)  # bench tasks: where its episodes run
     p.set_defaults(func=_run)
 
 
@@ -46,6 +50,7 @@ def _run(args: argparse.Namespace) -> int:
                 )
                 if v is not None
             }
+            | pool_options(args)
         )
     result = module.run(**kwargs)
     if args.name == "tasks" and args.plot:
