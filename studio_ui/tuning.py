@@ -105,13 +105,16 @@ class TuningPanel:
             self.replay_progress.fail("Load a Stage-1 (kinesthetic) recording to replay it.")
             return None
         params = {"recording": {"task": demo.task, "id": demo.id}, "k_f": self.k_f}
+        return self._submit_replay(params, self._replay_done)
+
+    def _submit_replay(self, params: dict, on_done) -> JobRecord | None:
         try:
             job = self.jobs.submit("replay", params)
         except DexForceError as exc:
             self.replay_progress.fail(str(exc))
             return None
         self.replay_progress.show(job)
-        watch(self.jobs, job.id, self.replay_progress.show, self._replay_done)
+        watch(self.jobs, job.id, self.replay_progress.show, on_done)
         return job
 
     def _replay_done(self, job: JobRecord) -> None:
@@ -134,14 +137,7 @@ class TuningPanel:
             self.replay_progress.fail("Load a Stage-1 recording: Replay all replays its task.")
             return None
         params = {"task": demo.task, "label": "success", "k_f": self.k_f}
-        try:
-            job = self.jobs.submit("replay", params)
-        except DexForceError as exc:
-            self.replay_progress.fail(str(exc))
-            return None
-        self.replay_progress.show(job)
-        watch(self.jobs, job.id, self.replay_progress.show, self._replay_all_done)
-        return job
+        return self._submit_replay(params, self._replay_all_done)
 
     def _replay_all_done(self, job: JobRecord) -> None:
         if job.state != "succeeded" or not job.result:
