@@ -7,11 +7,11 @@ travel by name); items, initargs and results are plain picklable values. Callers
 see results, never where they ran:
 
 - "local", 1 worker: items run in the calling process, in submission order.
-- "local", N workers: N forked processes on Linux (spawned elsewhere). Forked workers
-  start in milliseconds and share the caller's imports; a spawned one pays ~2 s of
-  imports, which on 2 cores cost the k_f sweep a tenth of its parallel efficiency.
-  Open the pool before the caller renders or runs torch (their threads and GL
-  contexts do not survive a fork).
+- "local", N workers: N forked processes on Linux (spawned elsewhere). A forked worker
+  starts in milliseconds with the caller's imports; a spawned one imports MuJoCo and
+  the library again, seconds on a busy machine that the k_f sweep's second worker
+  spends idle (`dexforce bench scale` measures both). Open the pool before the caller
+  renders or runs torch threads: GL contexts and thread pools do not survive a fork.
 - "ray": one Ray task per item (1 CPU each); the state is cached per worker process
   and pool, so a Ray worker builds it once however many items it runs.
 

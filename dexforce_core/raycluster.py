@@ -11,7 +11,7 @@ them, by design (CVE-2023-48022, "ShadowRay"). So a local start here:
 - keeps every listener on 127.0.0.1: on Linux Ray binds gcs_server, raylet and the
   workers to all interfaces by default; its single-machine mode
   (`RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`, read when `ray` is first imported) binds them
-  to loopback (tests/core/test_raycluster.py checks every listening socket).
+  to loopback (tests/server/test_ray_server.py checks every listening socket).
 
 `connect(address)` joins a running cluster instead ("auto", or the head's HOST:PORT);
 token mode stays on unless the caller's environment already says otherwise, so the
@@ -93,6 +93,7 @@ def connect(
     if address is not None:
         check_address(address)
         os.environ.setdefault(AUTH_MODE_ENV, "token")
+        os.environ.setdefault(USAGE_STATS_ENV, "0")
         _ray().init(address=address, log_to_driver=log_to_driver)
         return False
     if "ray" not in sys.modules:

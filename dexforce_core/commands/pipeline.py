@@ -85,6 +85,7 @@ def pool_options(args: argparse.Namespace) -> dict[str, Any]:
 
 class Bar:
     def __init__(self, desc: str):
+        tqdm.monitor_interval = 0  # no monitor thread: the episode pool forks its workers
         self.bar = tqdm(
             total=1000, desc=desc, bar_format="{l_bar}{bar}| {elapsed}<{remaining} {postfix}"
         )
