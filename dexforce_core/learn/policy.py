@@ -191,6 +191,14 @@ class DiffusionPolicy(nn.Module):
         self.noise_scheduler = DDPMScheduler(**schedule)
         self.sampler = FusedDdim(DDIMScheduler(**schedule), cfg.num_inference_steps)
 
+    def use_channels_last(self) -> DiffusionPolicy:
+        """On CUDA, the image encoder's weights in channels_last (cuDNN's fast layout for
+        convolutions); elsewhere, nothing changes. Returns the policy."""
+        resnet = self.obs_encoder.resnet
+        if resnet is not None and self.unet.film.weight.is_cuda:
+            resnet.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+        return self
+
     def encode_obs(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         """Raw `obs` (first `n_obs_steps` used) -> global condition `(B, To * Dobs)`."""
         to = self.cfg.n_obs_steps

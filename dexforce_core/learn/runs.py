@@ -219,11 +219,8 @@ def _rollout_init(
     if device is None:
         torch.set_num_threads(1)
     info = json.loads((Path(run_dir) / RUN_FILE).read_text())
-    policy = load_policy(run_dir, ema=True, device=device or "cpu")
-    if device is not None and device.type == "cuda" and policy.obs_encoder.resnet is not None:
-        policy.obs_encoder.resnet.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     return {
-        "policy": policy,
+        "policy": load_policy(run_dir, ema=True, device=device or "cpu").use_channels_last(),
         "dcfg": from_json_dict(DatasetCfg, read_config(run_dir)["dataset"]),
         "env": TaskEnv(info["task"], variant),
         "run": Path(run_dir).name,

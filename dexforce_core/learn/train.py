@@ -222,9 +222,7 @@ def _setup(
     device = cfg.resolve_device(dist.local_rank)
     torch.manual_seed(cfg.seed)
     normalizer = MinMaxNormalizer.fit(dataset.normalizer_data())
-    policy = DiffusionPolicy(policy_cfg, normalizer).to(device)
-    if device.type == "cuda" and policy.obs_encoder.resnet is not None:
-        policy.obs_encoder.resnet.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
+    policy = DiffusionPolicy(policy_cfg, normalizer).to(device).use_channels_last()
     optimizer = make_optimizer(policy, cfg)
     steps_per_epoch = math.ceil(len(dataset) / cfg.batch_size)
     run = _Run(
