@@ -10,10 +10,13 @@ Prints (as JSON, `run()`):
   old sweep (batches of `workers` replays, each waiting for its slowest) on the same pool;
 - `evaluate`: 30 rollouts of a (barely trained) small state_ft policy, same setups;
 - `speedup` per backend: 1-worker seconds / 2-worker seconds, and that over the ideal 2;
+  for the sweep also `of_ideal_cpu_est`, what an idle machine would show: the 2-worker
+  busy fraction x (1-worker replay CPU / 2-worker replay CPU). On a machine whose load
+  exceeds its cores a second worker gets no second core, and the wall figures say so;
 - `ray_task_overhead_ms`: an empty task's round trip, one at a time and in a stream of
   many, and per pool item;
-- `train`: samples/s of 1 process (torch's default threads) and 2 gloo ranks (one
-  thread each) on the same Stage-2 replays.
+- `train`: samples/s of 1 process (1 and 2 torch threads) and 2 gloo ranks (1 thread
+  each) on the same Stage-2 replays.
 The machine may be shared: every figure comes with the 1-minute load average around it.
 """
 
@@ -99,6 +102,8 @@ def _sweep(demo: Demo, step: float, workers: int, backend: str) -> dict:
         trials=len(result["trials"]), speculative=result["speculative"],
         k_range=[result["k_min"], result["k_max"]],
         busy_fraction=round(result["busy_s"] / (workers * row["seconds"]), 3),
+        replay_cpu_s=result["cpu_s"],
+        cpu_ms_per_replay=round(1e3 * result["cpu_s"] / max(1, len(result["trials"])), 1),
     )  # fmt: skip
     return row
 
@@ -124,6 +129,10 @@ def _speedup(rows: dict) -> dict:
     for backend in ("local", "ray"):
         one, two = rows[f"{backend} x1"]["seconds"], rows[f"{backend} x2"]["seconds"]
         out[backend] = {"speedup": round(one / two, 2), "of_ideal": round(one / (2 * two), 2)}
+        two_row, one_row = rows[f"{backend} x2"], rows[f"{backend} x1"]
+        if "replay_cpu_s" in two_row:
+            cpu_ratio = one_row["replay_cpu_s"] / two_row["replay_cpu_s"]
+            out[backend]["of_ideal_cpu_est"] = round(two_row["busy_fraction"] * cpu_ratio, 3)
     return out
 
 

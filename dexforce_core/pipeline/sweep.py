@@ -63,7 +63,8 @@ def sweep_arrays(
     `workers`/`backend` choose the pool (default: the backend's CPUs). Returns {"k_min",
     "k_max" (None if 0.0045 itself fails), "default_ok", "trials": [[k_f, label,
     reason], ...] sorted by k_f, "workers", "backend", "step", "speculative" (replays
-    run past a failure and dropped), "busy_s" (worker-seconds spent replaying)}.
+    run past a failure and dropped), "busy_s" / "cpu_s" (worker wall / CPU seconds spent
+    replaying)}.
     """
     step = finite_float("sweep step (m/N)", step, lo=1e-5, hi=0.01)
     walk = Walk(step)
@@ -75,7 +76,7 @@ def sweep_arrays(
             walk.record(record)
             if progress:
                 progress(walk.fraction(), f"k_f={record[0]:.4f}: {record[1]}")
-        n_workers, kind, busy_s = pool.workers, pool.backend, pool.busy_s
+        n_workers, kind, busy_s, cpu_s = pool.workers, pool.backend, pool.busy_s, pool.cpu_s
     ok = walk.default_ok
     return {
         "k_min": walk.end(-1) if ok else None,
@@ -87,6 +88,7 @@ def sweep_arrays(
         "step": step,
         "speculative": walk.speculative(),
         "busy_s": round(busy_s, 3),
+        "cpu_s": round(cpu_s, 3),
     }
 
 
