@@ -49,14 +49,21 @@ class ProgressBoard:
         latest, self._latest = self._latest, {}
         return latest
 
+    def flush(self) -> None:
+        """Returns once every report sent before it by the same caller is in (Ray runs
+        one caller's calls to an actor in order)."""
+
 
 def ray_job(fn_path: str, kwargs: dict[str, Any], board: Any, key: str) -> tuple[str, Any]:
     """Inside a Ray worker: run the job, posting progress to `board` under `key`."""
+    import ray
 
     def post(fraction: float, message: str) -> None:
         board.report.remote(key, fraction, message)
 
-    return run_job(fn_path, kwargs, throttled(post))
+    outcome = run_job(fn_path, kwargs, throttled(post))
+    ray.get(board.flush.remote())  # the last progress is in before the result is ready
+    return outcome
 
 
 @dataclass(eq=False)
@@ -84,7 +91,9 @@ class RayExecutor(Executor):
         self._owns_cluster = raycluster.connect(address)
         if data_dir is not None:
             probe_nodes(Path(data_dir))
-        self._board: Any = ray.remote(num_cpus=0, max_restarts=-1)(ProgressBoard).remote()
+        board: Any = ray.remote(num_cpus=0, max_restarts=-1)(ProgressBoard).remote()
+        ray.get(board.take.remote())  # up before any job reports to it
+        self._board = board
         self._task = ray.remote(num_cpus=0, max_retries=0)(ray_job)
         self._jobs: dict[Any, _RayJob] = {}
         self._lock = threading.Lock()

@@ -5,18 +5,19 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 import torch
 import torch.multiprocessing as tmp
 from safetensors.torch import load_file
 
+from dexforce_core.errors import ConfigError
 from dexforce_core.learn import DiffusionPolicy, MinMaxNormalizer, load_policy
 from dexforce_core.learn.distributed import noise_seed
+from dexforce_core.learn.runs import train_policy
 from dexforce_core.learn.train import lr_at, make_optimizer
 from dexforce_core.pipeline import collect, replay
+from dexforce_core.recording import catalog
 
 from .ddp_ranks import STOP_AFTER, dataset_and_cfgs, run_rank
 
@@ -75,9 +76,9 @@ def test_two_ranks_equal_one_process_averaging_their_shards(ranks_out) -> None:
     for rank in range(WORLD):
         ddp = load_file(str(ranks_out / f"wrapper-rank{rank}.safetensors"))
         assert _max_diff(ddp, reference) <= 1e-6
-    start = dataset_and_cfgs()[0]  # the weights moved: the comparison is not vacuous
-    torch.manual_seed(dataset_and_cfgs()[2].seed)
-    initial = DiffusionPolicy(dataset_and_cfgs()[1], MinMaxNormalizer.fit(start.normalizer_data()))
+    dataset, pcfg, cfg = dataset_and_cfgs()  # the weights moved: the check is not vacuous
+    torch.manual_seed(cfg.seed)
+    initial = DiffusionPolicy(pcfg, MinMaxNormalizer.fit(dataset.normalizer_data()))
     assert _max_diff(reference, initial.state_dict()) > 1e-4
 
 
@@ -95,19 +96,20 @@ def test_a_stop_on_one_rank_stops_every_rank_and_only_rank_0_saves(ranks_out) ->
     assert not (ranks_out / "stop-1").exists()
 
 
-def test_dexforce_train_nproc_2_runs_torchrun(tmp_path) -> None:
+def test_train_policy_nproc_2_runs_torchrun(tmp_path) -> None:
+    """`dexforce train --nproc 2` / the train job's `nproc`: torchrun, 2 gloo ranks."""
     (demo,) = collect("slide_cube", 1, 0, tmp_path, workers=1)["recordings"]
     assert replay(demo, tmp_path)["outcome"] == "success"
-    out = subprocess.run(
-        [sys.executable, "-m", "dexforce_core.cli", "train", "slide_cube", "--data-dir",
-         str(tmp_path), "--run", "ddp", "--nproc", "2", "--epochs", "2", "--size", "tiny",
-         "--batch-size", "8"],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert out.returncode == 0, out.stderr[-3000:]
-    summary = json.loads(out.stdout.strip().splitlines()[-1])
-    assert summary["nproc"] == 2 and summary["epochs"] == 2 and summary["episodes"] == 1
     run = tmp_path / "policies" / "ddp"
+    reports: list[tuple[float, str]] = []
+    summary = train_policy(
+        catalog.find(tmp_path, "slide_cube", stage="replay"), run, nproc=2, epochs=2,
+        size="tiny", batch_size=8, progress=lambda f, m: reports.append((f, m)),
+    )  # fmt: skip
+    assert summary["nproc"] == 2 and summary["epochs"] == 2 and summary["episodes"] == 1
+    assert reports and reports[-1][0] == 1.0 and "epoch=2/2" in reports[-1][1]  # rank 0's
     assert load_policy(run).cfg.down_dims == (64, 128)
     assert json.loads((run / "metrics.json").read_text())["epochs"][-1]["epoch"] == 2
     assert not (run / ".torchrun-args.json").exists()
+    with pytest.raises(ConfigError, match="nproc"):
+        train_policy([], run, nproc=0)
