@@ -241,25 +241,21 @@ def _noop_task() -> None:
 
 def _train_rates(replays: list[str], data: Path, size: ModelSize, epochs: int) -> dict:
     out: dict[str, Any] = {}
-    for nproc in (1, 2):
-        run_dir = data / "policies" / f"train-{nproc}"
+    for nproc, threads in ((1, 1), (1, local_cpus()), (2, 1)):
+        run_dir = data / "policies" / f"train-{nproc}-{threads}"
         load = _load()
-        threads = max(1, local_cpus() // nproc)  # the same cores either way
         summary = train_policy(
             replays, run_dir, epochs=epochs, size=size, nproc=nproc, threads=threads
         )
-        seconds = [
-            r["seconds"] for r in json.loads((run_dir / "metrics.json").read_text())["epochs"]
-        ]
+        history = json.loads((run_dir / "metrics.json").read_text())["epochs"]
+        seconds = [r["seconds"] for r in history]
         steady = sorted(seconds[1:] or seconds)[len(seconds[1:] or seconds) // 2]
-        out[f"nproc {nproc}"] = {
-            "threads_per_rank": threads,
+        out[f"nproc {nproc} x{threads} threads"] = {
             "samples_per_s": round(summary["windows"] / steady, 1),
             "epoch_s": [round(s, 2) for s in seconds],
             "load_avg": [load, _load()],
         }
     out["windows"] = summary["windows"]
-    out["two_ranks_vs_one"] = round(
-        out["nproc 2"]["samples_per_s"] / out["nproc 1"]["samples_per_s"], 2
-    )
+    one = max(v["samples_per_s"] for k, v in out.items() if k.startswith("nproc 1"))
+    out["two_ranks_vs_best_one"] = round(out["nproc 2 x1 threads"]["samples_per_s"] / one, 2)
     return out
