@@ -84,3 +84,29 @@ def test_train_rejects_bad_arguments(replays, tmp_path):
         train_policy(paths, tmp_path / "r", size="huge")
     with pytest.raises(ConfigError, match="obs variant"):
         train_policy(paths, tmp_path / "r", observation="depth")
+
+
+def test_cli_train_selects_replays_by_their_metadata_not_their_names(replays, tmp_path):
+    """A replay renamed (or uploaded under any name) is still a replay; a demo named like a
+    replay is not."""
+    import shutil
+    import subprocess
+    import sys
+
+    data, paths = replays
+    kin = sorted(p for p in (data / "slide_cube").glob("kin-*.mcap"))[0]
+    ours = tmp_path / "data" / "slide_cube"
+    ours.mkdir(parents=True)
+    shutil.copy(paths[0], ours / "from-the-lab.mcap")
+    shutil.copy(kin, ours / "rep-looks-like-a-replay.mcap")
+    cmd = [sys.executable, "-m", "studio_ui.cli", "train", "slide_cube", "--data-dir",
+           str(tmp_path / "data"), "--size", "tiny", "--epochs", "1", "--run", "r"]  # fmt: skip
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert out.returncode == 0, out.stderr[-2000:]
+    run = json.loads((tmp_path / "data" / "policies" / "r" / "run.json").read_text())
+    assert run["recordings"] == ["from-the-lab.mcap"]
+
+
+def test_evaluate_takes_a_count_not_a_bool(tmp_path):
+    with pytest.raises(ConfigError, match="n must be an integer"):
+        evaluate(tmp_path, tmp_path, n=True)

@@ -112,3 +112,24 @@ def test_cli_replay_prints_json(demo_file, tmp_path):
         timeout=60,
     )
     assert bad.returncode == 2 and "k_f" in bad.stderr
+
+
+def test_load_demo_leaves_no_file_open(demo_file):
+    import os
+
+    from dexforce_core.pipeline import load_demo
+
+    def open_on(path) -> int:
+        fds = os.listdir("/proc/self/fd")
+        return sum(1 for fd in fds if os.path.realpath(f"/proc/self/fd/{fd}") == str(path))
+
+    demo = load_demo(demo_file[1])
+    assert demo.init and demo.x_o.shape == demo.f.shape and demo.id in str(demo_file[1])
+    assert open_on(os.path.realpath(demo_file[1])) == 0
+
+
+@pytest.mark.parametrize(("n", "seed"), [(True, 0), (1, True), (0, 0), (1, -1), (1.0, 0)])
+def test_collect_takes_counts_and_seeds_as_integers_only(n, seed, tmp_path):
+    with pytest.raises(ConfigError, match="n|seed"):
+        collect("slide_cube", n, seed, tmp_path)
+    assert not any(tmp_path.iterdir())  # refused before anything was written

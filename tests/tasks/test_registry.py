@@ -22,7 +22,8 @@ def test_task_builds_resets_and_steps(name):
     for _ in range(15):
         env.step_frame()
     assert np.all(np.isfinite(env.data.qpos)) and np.all(np.isfinite(env.data.qvel))
-    assert env.outcome().label in ("success", "partial", "failure")
+    outcome = env.outcome()  # a hand that only held still has done none of the tasks
+    assert outcome.label == "failure" and outcome.reason, outcome
     info = env.info
     assert info.fingers and info.success and info.partial and info.image_size in (128, 256)
 
@@ -34,6 +35,16 @@ def test_unknown_task_and_variant():
         TaskEnv("slide_cube", "huge")
 
 
-def test_list_tasks_has_one_finger_suite():
-    names = {i.name for i in list_tasks()}
-    assert "slide_cube" in names
+def test_list_tasks_is_the_six_task_suite():
+    fingers = {i.name: i.fingers for i in list_tasks()}
+    one, two = ("ff",), ("ff", "th")
+    assert fingers == {
+        "slide_cube": one,
+        "reorient_smiley": one,
+        "flip_box": one,
+        "open_airpods": two,
+        "grasp_battery": two,
+        "unscrew_nut": two,
+    }
+    variants = {i.name: i.variants for i in list_tasks() if i.variants != ("default",)}
+    assert variants == {"flip_box": ("default", "heavy"), "unscrew_nut": ("default", "ood")}

@@ -14,13 +14,13 @@ from pathlib import Path
 
 import pytest
 from ui_testlib import DEMO, TASK
+from viser_probe import ViserProbe
 
 from dexforce_core.pipeline import kinesthetic_demo, write_episode
 from dexforce_core.tasks import TaskEnv
 from server.job_kinds import JobKinds
 from studio_ui import Studio
 from studio_ui.app import standalone_studio
-from viser_probe import ViserProbe
 
 
 @pytest.fixture(scope="session")

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 
 from fastapi.testclient import TestClient
+from viser_probe import ViserProbe
 
 from server.settings import Settings
 from studio_ui.app import create_studio_app
 from studio_ui.cli import register
-from viser_probe import ViserProbe
 
 
 def test_studio_command_arguments():

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 import viser
+from viser_probe import ViserProbe
 
 from studio_ui import viser_private
 from studio_ui.origin_guard import allowed, install_origin_guard
-from viser_probe import ViserProbe
 
 
 @pytest.fixture
