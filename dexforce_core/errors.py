@@ -23,6 +23,11 @@ class RecordingError(DexForceError):
     """A recording is unreadable, corrupt, truncated or does not follow the contract."""
 
 
+class StorageError(DexForceError):
+    """Writing to disk failed (no space left, no permission, an I/O error); what was
+    stored before is intact."""
+
+
 class NotFoundError(DexForceError, KeyError):
     """A named thing (task, recording, job, checkpoint) does not exist."""
 

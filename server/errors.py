@@ -1,8 +1,9 @@
 """HTTP status of every error we raise on purpose, and handlers that render them.
 
-ConfigError and RecordingError -> 422 (the input is wrong), NotFoundError -> 404, any
-other DexForceError -> 409 (the request conflicts with the current state: a finished
-job, an existing recording, no live session). Request validation errors are rendered
+ConfigError and RecordingError -> 422 (the input is wrong), NotFoundError -> 404,
+StorageError -> 507 (the disk is full or failing; nothing stored was harmed), any other
+DexForceError -> 409 (the request conflicts with the current state: a finished job, an
+existing recording, no live session). Request validation errors are rendered
 without echoing the input, which may hold NaN and break JSON encoding.
 """
 
@@ -14,7 +15,13 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from dexforce_core.errors import ConfigError, DexForceError, NotFoundError, RecordingError
+from dexforce_core.errors import (
+    ConfigError,
+    DexForceError,
+    NotFoundError,
+    RecordingError,
+    StorageError,
+)
 
 log = logging.getLogger(__name__)
 
@@ -22,6 +29,7 @@ _STATUS: tuple[tuple[type[DexForceError], int], ...] = (
     (NotFoundError, 404),
     (ConfigError, 422),
     (RecordingError, 422),
+    (StorageError, 507),
     (DexForceError, 409),
 )
 

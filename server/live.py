@@ -155,7 +155,8 @@ class LiveSession:
         self._next_tick = 0.0
         self._writer: RecordingWriter | None = None
         self._next_record_t = 0.0
-        self._error: str | None = None
+        self._error: str | None = None  # the simulation stopped
+        self._recording_error: str | None = None  # the last recording ended badly
         self._meta: RecordingMeta | None = None
         self._last_recording: LiveRecording | None = None
 
@@ -248,7 +249,7 @@ class LiveSession:
                     self._tick()
         finally:
             if self._writer is not None:
-                self._finish_recording()
+                self._end_recording(None)
 
     def _serve_command(self) -> bool:
         """Run the next command if one comes before the next tick is due; False on stop."""
@@ -283,7 +284,7 @@ class LiveSession:
             self._playing = False
             self._error = f"{type(exc).__name__}: {exc}"
             if self._writer is not None:
-                self._finish_recording(("failure", f"live simulation stopped: {self._error}"))
+                self._end_recording(("failure", f"live simulation stopped: {self._error}"))
         self._next_tick += adapter.control_dt
         lag = time.perf_counter() - self._next_tick
         if lag > MAX_LAG_S:
@@ -292,9 +293,26 @@ class LiveSession:
 
     def _advance(self, adapter: LiveAdapter) -> None:
         adapter.step()
-        if self._writer is not None and adapter.data.time + 1e-9 >= self._next_record_t:
-            self._writer.write(adapter.frame())
-            self._next_record_t += 1.0 / self.rate_hz
+        writer = self._writer
+        if writer is None or adapter.data.time + 1e-9 < self._next_record_t:
+            return
+        try:
+            writer.write(adapter.frame())
+        except DexForceError as exc:  # a full disk ends the recording, not the session
+            log.error("recording stopped: %s", exc)
+            writer.abort(keep=True)  # never raises; the partial is salvaged at the next start
+            self._writer, self._playing = None, False
+            self._recording_error = f"recording stopped: {exc}"
+            return
+        self._next_record_t += 1.0 / self.rate_hz
+
+    def _end_recording(self, outcome: tuple[OutcomeLabel, str] | None) -> None:
+        """`_finish_recording` where no caller waits for the error (a tick, shutdown)."""
+        try:
+            self._finish_recording(outcome)
+        except DexForceError as exc:
+            log.error("the recording could not be finished: %s", exc)
+            self._recording_error = f"the recording could not be finished: {exc}"
 
     def _require_adapter(self) -> LiveAdapter:
         if self._adapter is None:
@@ -319,7 +337,7 @@ class LiveSession:
             frame=None if a is None else a.frame(),
             operator_goals=None if a is None else _goals_by_finger(a),
             model=None if a is None else a.model,
-            error=self._error,
+            error=self._error or self._recording_error,
             last_recording=self._last_recording,
         )
         with self._cond:
@@ -333,13 +351,13 @@ class LiveSession:
         check_name("task", task)
         check_int("seed", seed, lo=0, hi=2**31 - 1)
         if self._writer is not None:
-            self._finish_recording()
+            self._end_recording(None)
         if self._adapter is None and self._factory is not None:
             self._adapter = self._factory()
         adapter = self._require_adapter()
         adapter.reset(task, seed)
         self._meta = adapter.meta()
-        self._playing, self._error = False, None
+        self._playing, self._error, self._recording_error = False, None, None
         return self._publish()
 
     def _do_play(self, playing: bool) -> LiveSnapshot:
@@ -387,17 +405,25 @@ class LiveSession:
         writer = RecordingWriter(
             path, meta, joint_names=adapter.joint_names, scene_xml=adapter.scene_xml()
         )
-        writer.write(adapter.frame())
-        self._writer = writer
+        try:
+            writer.write(adapter.frame())
+        except BaseException:
+            writer.abort()  # one frame: nothing worth salvaging
+            raise
+        self._writer, self._recording_error = writer, None
         self._next_record_t = float(adapter.data.time) + 1.0 / self.rate_hz
         return self._publish()
 
     def _do_stop_recording(self, success: OutcomeLabel | None) -> LiveRecording:
         if self._writer is None:
             raise ConfigError("not recording")
-        recording = self._finish_recording(self._judge(success))
-        self._publish()
-        return recording
+        try:
+            return self._finish_recording(self._judge(success))
+        except DexForceError as exc:  # e.g. a full disk: the caller hears it, readers see it
+            self._recording_error = f"the recording could not be finished: {exc}"
+            raise
+        finally:
+            self._publish()
 
     def _judge(self, success: OutcomeLabel | None) -> tuple[OutcomeLabel, str]:
         """(label, reason) of a recording ending now: `success` if given, else the task's."""

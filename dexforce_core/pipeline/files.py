@@ -28,12 +28,19 @@ def write_episode(
     extra: dict | None = None,
 ) -> Path:
     """Write `ep` as a finished recording at `path`, labelled with its outcome; the
-    metadata is `env.meta(...)` for the episode's initial configuration."""
+    metadata is `env.meta(...)` for the episode's initial configuration.
+
+    On any failure (a full disk: StorageError) nothing is left at `path` or beside it:
+    the episode is in memory, so a run that failed is repeated, not salvaged."""
     meta = env.meta(stage, seed, init=ep.init, k_f=k_f, source_id=source_id, extra=extra)
-    with RecordingWriter(path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml) as writer:
+    writer = RecordingWriter(path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml)
+    try:
         for frame in ep.frames:
             writer.write(frame)
         return writer.finish(success=ep.outcome.label, reason=ep.outcome.reason)
+    except BaseException:
+        writer.abort(keep=False)
+        raise
 
 
 @dataclass(frozen=True)

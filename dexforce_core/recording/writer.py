@@ -6,19 +6,25 @@ the last interval (recover with `salvage`). `finish` writes the summary and the 
 attachment, fsyncs and renames to `<path>` atomically. The interval is checked on each
 `write` (no background thread): frames written just before the loop stalls stay
 buffered until the next `write`, `finish` or `abort(keep=True)`.
+
+A disk that fails (full, read-only, an I/O error) raises `StorageError` saying how many
+frames the partial file holds; the writer then refuses further frames, and `abort`
+(which never raises) closes the file, keeping what reached the disk for `salvage`.
 """
 
 from __future__ import annotations
 
+import errno
 import logging
 import math
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
-from dexforce_core.errors import ConfigError, RecordingError
+from dexforce_core.errors import ConfigError, RecordingError, StorageError
 from dexforce_core.kinds import OutcomeLabel
 from dexforce_core.recording import array_cache
 from dexforce_core.recording import topics as tp
@@ -75,12 +81,20 @@ class RecordingWriter:
             raise ConfigError(
                 f"{self.partial_path} exists (an unfinished recording): salvage or delete it"
             ) from None
-        self._out = ChunkedMcapWriter(
-            self._file, chunk_size=chunk_size, flush_interval_s=flush_interval_s
-        )
-        self._out.add_metadata(METADATA_NAME, metadata_record(meta, self.joint_names))
-        if scene_xml is not None:
-            self._out.add_attachment(tp.SCENE_ATTACHMENT, "application/xml", scene_xml.encode())
+        except OSError as exc:
+            raise StorageError(f"cannot create {self.partial_path}: {_why(exc)}") from exc
+        try:
+            self._out = ChunkedMcapWriter(
+                self._file, chunk_size=chunk_size, flush_interval_s=flush_interval_s
+            )
+            self._out.add_metadata(METADATA_NAME, metadata_record(meta, self.joint_names))
+            if scene_xml is not None:
+                self._out.add_attachment(tp.SCENE_ATTACHMENT, "application/xml", scene_xml.encode())
+        except OSError as exc:  # nothing worth keeping was written yet
+            _close_quietly(self._file)
+            self.partial_path.unlink(missing_ok=True)
+            raise StorageError(f"cannot start {self.path}: {_why(exc)}; nothing was kept") from exc
+        self._failed: StorageError | None = None
         self._layout: FrameLayout | None = None
         self._rows = array_cache.ColumnBuffer()
         self._image_t: list[float] = []
@@ -105,14 +119,19 @@ class RecordingWriter:
             )
         image = None if frame.image is None else _check_image(frame.image)
         t_ns = to_ns(t)
-        for topic, data in frame_messages(row, self._layout, self.meta.k_f):
-            self._out.add(topic, t_ns, data)
+        messages = frame_messages(row, self._layout, self.meta.k_f)
         if image is not None:
-            self._out.add(tp.CAMERA, t_ns, image_message(t, image, self._image_format))
+            messages.append((tp.CAMERA, image_message(t, image, self._image_format)))
+        try:
+            for topic, data in messages:
+                self._out.add(topic, t_ns, data)
+            self._out.maybe_flush()
+        except OSError as exc:
+            raise self._disk_failed(exc, f"write the frame at t={t:.3f} s") from exc
+        if image is not None:
             self._image_t.append(t_ns / 1e9)
         self._rows.append(row)
         self._last_t = t
-        self._out.maybe_flush()
 
     def add_event(
         self, t0: float, t1: float, label: str, notes: str = "", kind: str = "annotation"
@@ -140,12 +159,15 @@ class RecordingWriter:
         arrays = self._layout.split_poses(self._rows.arrays())
         if self._image_t:
             arrays["image_t"] = np.array(self._image_t)
-        self._out.add_metadata(METADATA_NAME, metadata_record(self.meta, self.joint_names))
-        self._out.add_attachment(
-            array_cache.ATTACHMENT_NAME, array_cache.MEDIA_TYPE, array_cache.pack(arrays)
-        )
-        self._out.finish()
-        self._file.close()
+        try:
+            self._out.add_metadata(METADATA_NAME, metadata_record(self.meta, self.joint_names))
+            self._out.add_attachment(
+                array_cache.ATTACHMENT_NAME, array_cache.MEDIA_TYPE, array_cache.pack(arrays)
+            )
+            self._out.finish()
+            self._file.close()
+        except OSError as exc:
+            raise self._disk_failed(exc, "finish") from exc
         self._open = False
         publish(self.partial_path, self.path)
         log.info("recorded %s (%d frames)", self.path, self.n_frames)
@@ -158,10 +180,12 @@ class RecordingWriter:
             return
         self._open = False
         try:
-            if keep:
+            if keep and self._failed is None:
                 self._out.flush()
+        except OSError as exc:  # the disk failed now: what reached it stays for salvage
+            log.warning("%s: the last frames were not flushed: %s", self.partial_path, _why(exc))
         finally:
-            self._file.close()
+            _close_quietly(self._file)
             if not keep:
                 self.partial_path.unlink(missing_ok=True)
 
@@ -175,8 +199,33 @@ class RecordingWriter:
             self.finish()
 
     def _check_open(self) -> None:
+        if self._failed is not None:
+            raise StorageError(f"the writer stopped when the disk failed: {self._failed}")
         if not self._open:
             raise RecordingError(f"{self.path}: the writer is finished or aborted")
+
+    def _disk_failed(self, exc: OSError, doing: str) -> StorageError:
+        """The error to raise when the disk failed; later frames are refused."""
+        self._failed = StorageError(
+            f"{self.path}: cannot {doing}: {_why(exc)}. The recording stopped after "
+            f"{self.n_frames} frames; what reached the disk is kept in {self.partial_path.name} "
+            f"(salvage turns it into a recording, as the next server start does)"
+        )
+        return self._failed
+
+
+def _why(exc: OSError) -> str:
+    """`No space left on device (ENOSPC)` for an OSError with an errno."""
+    code = errno.errorcode.get(exc.errno or -1)
+    return f"{exc.strerror or exc}" + (f" ({code})" if code else "")
+
+
+def _close_quietly(file: BinaryIO) -> None:
+    """Close `file`; closing flushes Python's buffer, which fails again on a full disk."""
+    try:
+        file.close()
+    except OSError as exc:
+        log.warning("closing %s lost its last buffered bytes: %s", file.name, _why(exc))
 
 
 def _check_args(
