@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dexforce_core.errors import ConfigError
+from dexforce_core.validate import check_int
 
 TOKEN_ENV = "DEXFORCE_TOKEN"
 LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
@@ -62,12 +63,9 @@ class Settings:
         object.__setattr__(self, "extra_hosts", tuple(h.lower() for h in self.extra_hosts))
         if self.token is not None and (not isinstance(self.token, str) or len(self.token) < 8):
             raise ConfigError("token must be a string of at least 8 characters")
-        if not isinstance(self.port, int) or not 0 <= self.port <= 65535:
-            raise ConfigError(f"port must be an integer in [0, 65535], got {self.port!r}")
-        if not isinstance(self.max_upload_bytes, int) or self.max_upload_bytes < 1:
-            raise ConfigError(f"max_upload_bytes must be >= 1, got {self.max_upload_bytes!r}")
-        if not isinstance(self.max_workers, int) or self.max_workers < 1:
-            raise ConfigError(f"max_workers must be >= 1, got {self.max_workers!r}")
+        check_int("port", self.port, lo=0, hi=65535)
+        check_int("max_upload_bytes", self.max_upload_bytes, lo=1)
+        check_int("max_workers", self.max_workers, lo=1)
         if not is_loopback(self.host) and not self.token:
             raise ConfigError(
                 f"refusing to bind {self.host!r} without a token: set --token or "

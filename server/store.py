@@ -42,7 +42,7 @@ from dexforce_core.recording.paths import (
     recording_id_from_path,
     task_files,
 )
-from dexforce_core.validate import finite_float
+from dexforce_core.validate import check_int, finite_float
 from server.paths import (
     POLICIES_DIR,
     TMP_DIR,
@@ -343,8 +343,7 @@ def _window(t: np.ndarray, t0: float | None, t1: float | None, max_points: int) 
     hi = np.inf if t1 is None else finite_float("t1", t1)
     if hi < lo:
         raise ConfigError(f"t1={hi} must be >= t0={lo}")
-    if not isinstance(max_points, int) or not 1 <= max_points <= MAX_POINTS:
-        raise ConfigError(f"max_points must be an integer in [1, {MAX_POINTS}], got {max_points!r}")
+    check_int("max_points", max_points, lo=1, hi=MAX_POINTS)
     idx = np.flatnonzero((t >= lo) & (t <= hi))
     if len(idx) > max_points:
         idx = idx[np.unique(np.linspace(0, len(idx) - 1, max_points).round().astype(int))]
