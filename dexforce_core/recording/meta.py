@@ -1,9 +1,12 @@
 """`RecordingMeta`: what a recording is (task, stage, gains, outcome), stored as MCAP metadata.
 
 The metadata record is named `dexforce`; MCAP metadata values are strings, so string
-fields are stored as-is and every other field as JSON. A recording may carry several
-`dexforce` records (the writer stores one at the start, for salvage, and the final one
-at `finish`): the last one wins.
+fields are stored as-is and every other field as JSON. A finished recording holds exactly
+one `dexforce` record, written at `finish` with the outcome label, so any MCAP reader that
+looks the name up gets the final metadata. The writer also stores the metadata as it was
+at the start, under `dexforce.partial`: only `salvage` reads that one (a killed writer
+never reached `finish`). Files written before this rule may hold two `dexforce` records;
+the project's reader takes the last one, which is the final one.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from dexforce_core.kinds import FINGERS, OUTCOMES, STAGES, OutcomeLabel, Stage
 from dexforce_core.validate import choice, finite_float
 
 METADATA_NAME = "dexforce"
+PARTIAL_METADATA_NAME = "dexforce.partial"
+"""The start-of-recording copy of the metadata, for `salvage` only (no outcome yet)."""
 FORMAT_VERSION = "1"
 _STRING_FIELDS = frozenset(
     {"task", "stage", "source_id", "success", "outcome_reason", "software_version"}

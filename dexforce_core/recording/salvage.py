@@ -23,12 +23,13 @@ from dexforce_core.recording.decode import Message as TopicMessage
 from dexforce_core.recording.decode import decode_arrays
 from dexforce_core.recording.events import to_ns
 from dexforce_core.recording.guard import read_guard
-from dexforce_core.recording.meta import METADATA_NAME, RecordingMeta
+from dexforce_core.recording.meta import METADATA_NAME, PARTIAL_METADATA_NAME, RecordingMeta
 from dexforce_core.recording.paths import PARTIAL_SUFFIX, SUFFIX, final_path_for
 from dexforce_core.recording.rewrite import TMP_SUFFIX, replace_atomically, write_recording
 
 log = logging.getLogger(__name__)
 _PER_FRAME = (*tp.STATE_TOPICS, tp.TF, tp.SCENE)
+_METADATA_NAMES = (METADATA_NAME, PARTIAL_METADATA_NAME)
 
 
 def salvage(partial_path: Path | str) -> Path:
@@ -66,9 +67,11 @@ def salvage(partial_path: Path | str) -> Path:
 
 
 def _scan(partial: Path) -> tuple[dict[str, str] | None, str | None, list[TopicMessage]]:
-    """(last dexforce metadata record, scene xml, [(topic, log ns, data)]) of every
-    complete record before the first incomplete or corrupt one."""
-    record, scene_xml = None, None
+    """(metadata record, scene xml, [(topic, log ns, data)]) of every complete record
+    before the first incomplete or corrupt one. The metadata is the final `dexforce`
+    record if the writer got that far, else its start-of-recording copy."""
+    records: dict[str, dict[str, str]] = {}
+    scene_xml = None
     channels: dict[int, str] = {}
     messages: list[tuple[str, int, bytes]] = []
     with open(partial, "rb") as f:
@@ -78,12 +81,13 @@ def _scan(partial: Path) -> tuple[dict[str, str] | None, str | None, list[TopicM
                     channels[rec.id] = rec.topic
                 elif isinstance(rec, Message) and rec.channel_id in channels:
                     messages.append((channels[rec.channel_id], rec.log_time, rec.data))
-                elif isinstance(rec, Metadata) and rec.name == METADATA_NAME:
-                    record = dict(rec.metadata)
+                elif isinstance(rec, Metadata) and rec.name in _METADATA_NAMES:
+                    records[rec.name] = dict(rec.metadata)
                 elif isinstance(rec, Attachment) and rec.name == tp.SCENE_ATTACHMENT:
                     scene_xml = rec.data.decode()
         except Exception as exc:  # the cut (or corruption): keep what came before
             log.info("%s: stopped reading at %s: %s", partial, type(exc).__name__, exc)
+    record = records.get(METADATA_NAME, records.get(PARTIAL_METADATA_NAME))
     return record, scene_xml, messages
 
 

@@ -26,7 +26,12 @@ from dexforce_core.recording.chunks import ChunkedMcapWriter
 from dexforce_core.recording.encode import frame_messages, image_message
 from dexforce_core.recording.events import Annotation, to_ns
 from dexforce_core.recording.frame import Frame, FrameLayout
-from dexforce_core.recording.meta import METADATA_NAME, RecordingMeta, metadata_record
+from dexforce_core.recording.meta import (
+    METADATA_NAME,
+    PARTIAL_METADATA_NAME,
+    RecordingMeta,
+    metadata_record,
+)
 from dexforce_core.recording.paths import SUFFIX, partial_path_for, publish
 from dexforce_core.validate import choice, finite_float
 
@@ -78,7 +83,8 @@ class RecordingWriter:
         self._out = ChunkedMcapWriter(
             self._file, chunk_size=chunk_size, flush_interval_s=flush_interval_s
         )
-        self._out.add_metadata(METADATA_NAME, metadata_record(meta, self.joint_names))
+        # Under its own name: a finished file holds one `dexforce` record (the final one).
+        self._out.add_metadata(PARTIAL_METADATA_NAME, metadata_record(meta, self.joint_names))
         if scene_xml is not None:
             self._out.add_attachment(tp.SCENE_ATTACHMENT, "application/xml", scene_xml.encode())
         self._layout: FrameLayout | None = None

@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rec_helpers import demo_recording, make_frames, write
+from mcap.reader import make_reader
+from rec_helpers import JOINTS, demo_recording, make_frames, make_meta, write
 
 from dexforce_core.errors import RecordingError
-from dexforce_core.recording import RecordingReader, salvage, salvage_dir
+from dexforce_core.recording import RecordingReader, RecordingWriter, salvage, salvage_dir
 
 HERE = Path(__file__).resolve().parent
 
@@ -104,3 +105,18 @@ def test_salvage_dir_at_start_up(tmp_path):
     (task / ".d.mcap.123.tmp").write_bytes(b"left by an interrupted annotate")
     assert salvage_dir(tmp_path) == [task / "b.mcap"]
     assert sorted(p.name for p in task.iterdir()) == ["b.mcap", "c.mcap.partial"]
+
+
+def test_salvage_prefers_the_final_metadata_and_writes_one_record(tmp_path):
+    """A file killed after `finish` wrote its labelled record (but before the rename)
+    keeps that label; the salvaged file, like any finished one, has one `dexforce` record."""
+    with RecordingWriter(tmp_path / "a.mcap", make_meta(), joint_names=JOINTS) as writer:
+        for frame in make_frames(10):
+            writer.write(frame)
+        labelled = writer.finish(success="success")
+    partial = labelled.rename(tmp_path / "b.mcap.partial")
+    with RecordingReader(salvage(partial)) as rec:
+        assert rec.meta.success == "success" and rec.meta.extra["salvaged"] is True
+    with open(tmp_path / "b.mcap", "rb") as f:
+        names = [m.name for m in make_reader(f).iter_metadata()]
+    assert names == ["dexforce"]

@@ -138,5 +138,25 @@ def test_metadata_strings(tmp_path):
     path = write(tmp_path / "a.mcap", make_frames(2))
     with open(path, "rb") as f:
         records = [m for m in make_reader(f).iter_metadata() if m.name == "dexforce"]
-    assert len(records) == 2  # one at the start (for salvage), the final one at finish
-    assert json.loads(records[-1].metadata["fingers"]) == ["ff", "mf", "rf", "th"]
+    assert len(records) == 1
+    assert json.loads(records[0].metadata["fingers"]) == ["ff", "mf", "rf", "th"]
+
+
+def test_a_finished_file_has_one_dexforce_record_the_labelled_one(tmp_path):
+    """A plain MCAP reader that takes the first `dexforce` record gets the final label;
+    the start-of-recording copy (for salvage) has its own name."""
+    path = tmp_path / "a.mcap"
+    with RecordingWriter(path, make_meta(), joint_names=JOINTS) as writer:
+        for frame in make_frames(3):
+            writer.write(frame)
+        writer.finish(success="partial", reason="lid fell shut")
+    with open(path, "rb") as f:
+        by_name: dict[str, list[dict]] = {}
+        for m in make_reader(f).iter_metadata():
+            by_name.setdefault(m.name, []).append(m.metadata)
+    assert sorted(by_name) == ["dexforce", "dexforce.partial"]
+    [final] = by_name["dexforce"]
+    assert final["success"] == "partial" and final["outcome_reason"] == "lid fell shut"
+    assert "success" not in by_name["dexforce.partial"][0]
+    with RecordingReader(path) as rec:
+        assert rec.meta.success == "partial" and rec.meta.outcome_reason == "lid fell shut"
