@@ -23,7 +23,9 @@ suite can provide it (`dexforce_core.tasks` + the operator model):
 - `frame()`: the current state as a recording `Frame` (sensed x_o, f, moments, joints,
   operator grip points for `/operator`, object poses).
 - `meta()`: the `RecordingMeta` of a kinesthetic recording of the current scene
-  (task, seed, stage "kinesthetic", fingers, rates, gains); `scene_xml()`: the MJCF.
+  (task, seed, stage "kinesthetic", fingers, rates, gains); `scene_xml()`: the MJCF;
+  optional `scene_assets()`: the files the MJCF names (name -> bytes), stored with it so
+  the recording compiles alone.
 - `outcome()`: the task's judgement of the current state (`Outcome`: label, reason);
   a recording is labelled with it when it ends, unless the caller gives a label (or
   the simulation failed: "failure").
@@ -384,8 +386,13 @@ class LiveSession:
         meta = adapter.meta()
         path = recording_path(self.data_dir, meta.task, new_id(meta.stage, meta.seed))
         path.parent.mkdir(parents=True, exist_ok=True)
+        assets = getattr(adapter, "scene_assets", None)
         writer = RecordingWriter(
-            path, meta, joint_names=adapter.joint_names, scene_xml=adapter.scene_xml()
+            path,
+            meta,
+            joint_names=adapter.joint_names,
+            scene_xml=adapter.scene_xml(),
+            scene_assets=None if assets is None else assets(),
         )
         writer.write(adapter.frame())
         self._writer = writer

@@ -124,6 +124,9 @@ class TaskLiveAdapter:
     def scene_xml(self) -> str | None:
         return self._require().scene_xml
 
+    def scene_assets(self) -> dict[str, bytes]:
+        return self._require().scene_assets
+
     def outcome(self) -> Outcome:
         """The task's judgement of the current state (label, reason)."""
         return self._require().outcome()

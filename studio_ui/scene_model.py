@@ -85,8 +85,11 @@ class SceneModel:
         return self.data
 
 
-def for_recording(meta: RecordingMeta, scene_xml: str | None) -> SceneModel | None:
-    """The model a recording was made in, or None when it cannot be built (logged)."""
+def for_recording(
+    meta: RecordingMeta, scene_xml: str | None, assets: Mapping[str, bytes] | None = None
+) -> SceneModel | None:
+    """The model a recording was made in, or None when it cannot be built (logged):
+    the task's scene, else the stored MJCF with its stored `assets`."""
     variant = str(meta.extra.get("variant", "default"))
     init = meta.extra.get("init")
     if meta.task in task_names():
@@ -100,7 +103,8 @@ def for_recording(meta: RecordingMeta, scene_xml: str | None) -> SceneModel | No
             log.warning("cannot rebuild the %s scene (%s); trying the stored MJCF", meta.task, exc)
     if scene_xml:
         try:
-            return SceneModel(model_from_scene_xml(scene_xml), ("xml", hash(scene_xml)))
+            model = model_from_scene_xml(scene_xml, assets=assets)
+            return SceneModel(model, ("xml", hash(scene_xml)))
         except DexForceError as exc:
             log.warning("cannot draw %s: %s", meta.task, exc)
     return None

@@ -53,7 +53,7 @@ class Track:
             for k in arrays
             if k.startswith("objects/") and k.endswith("/pos")
         )
-        scene = for_recording(reader.meta, reader.scene_xml)
+        scene = for_recording(reader.meta, reader.scene_xml, reader.scene_assets())
         if scene is not None:
             scene.bind(reader.joint_names, objects)
         return cls(task, rec_id, reader.meta, reader, arrays, reader.events(), scene, objects)

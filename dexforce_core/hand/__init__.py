@@ -7,6 +7,7 @@ from dexforce_core.hand.allegro import (
     TORQUE_LIMIT_NM,
     load_allegro_spec,
     model_from_scene_xml,
+    scene_assets,
 )
 from dexforce_core.hand.camera import WristCamera
 from dexforce_core.hand.hand import Fingers, Hand, check_fingers, in_contact
@@ -27,4 +28,5 @@ __all__ = [
     "in_contact",
     "load_allegro_spec",
     "model_from_scene_xml",
+    "scene_assets",
 ]

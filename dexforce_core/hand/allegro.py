@@ -7,11 +7,13 @@ Menagerie's model has position actuators (kp 10) and no sites, sensors or camera
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 import mujoco
 
 from dexforce_core.errors import ModelUnavailableError
 from dexforce_core.kinds import FINGERS
+from dexforce_core.recording.scene_files import compile_scene, referenced_files
 
 JOINT_NAMES: tuple[str, ...] = tuple(f"{f}j{i}" for f in FINGERS for i in range(4))
 
@@ -31,27 +33,52 @@ centre stays from a surface it touches."""
 _ROBOT, _ENTRY = "wonik_allegro", "right_hand"
 
 
-def model_from_scene_xml(scene_xml: str, timestep: float | None = None) -> mujoco.MjModel:
-    """Compile a scene MJCF stored in a recording (it names Menagerie's Allegro meshes,
-    which are resolved here, so no task code is needed to view or re-simulate it).
+def model_from_scene_xml(
+    scene_xml: str, timestep: float | None = None, assets: Mapping[str, bytes] | None = None
+) -> mujoco.MjModel:
+    """Compile a scene MJCF stored in a recording, so no task code is needed to view or
+    re-simulate it.
 
+    `assets` are the files it names as the recording stores them
+    (`RecordingReader.scene_assets()`); when there are none (recordings written before
+    they were stored), Menagerie's Allegro meshes are resolved here instead.
     MJCF keeps 6 significant digits; pass the recording's `meta.timestep` to restore the
-    exact physics step (1/480 s has no short decimal form)."""
-    try:
-        import mujoco_menagerie
+    exact physics step (1/480 s has no short decimal form).
 
-        assets = mujoco_menagerie.get(_ROBOT).assets(_ENTRY)
-    except Exception as exc:
-        raise ModelUnavailableError(f"cannot load Menagerie's {_ROBOT} meshes: {exc}") from exc
-    try:
-        model = mujoco.MjModel.from_xml_string(scene_xml, assets)
-    except ValueError as exc:
-        from dexforce_core.errors import RecordingError
-
-        raise RecordingError(f"the recording's scene MJCF does not compile: {exc}") from exc
+    Raises:
+        RecordingError: it does not compile.
+        ModelUnavailableError: no assets given and Menagerie cannot be loaded.
+    """
+    model = compile_scene(scene_xml, assets if assets else _menagerie_assets())
     if timestep is not None:
         model.opt.timestep = timestep
     return model
+
+
+def scene_assets(scene_xml: str) -> dict[str, bytes]:
+    """The files `scene_xml` names (path as the MJCF resolves it -> bytes), taken from
+    Menagerie's Allegro: what a recording stores to compile on its own.
+
+    Raises:
+        ModelUnavailableError: Menagerie cannot be loaded, or lacks a named file.
+    """
+    menagerie = _menagerie_assets()
+    names = referenced_files(scene_xml)
+    missing = [n for n in names if n not in menagerie]
+    if missing:
+        raise ModelUnavailableError(
+            f"the scene names files that Menagerie's {_ROBOT} lacks: {', '.join(missing)}"
+        )
+    return {n: menagerie[n] for n in names}
+
+
+def _menagerie_assets() -> dict[str, bytes]:
+    try:
+        import mujoco_menagerie
+
+        return mujoco_menagerie.get(_ROBOT).assets(_ENTRY)
+    except Exception as exc:  # the package raises several types (download, checksum, IO)
+        raise ModelUnavailableError(f"cannot load Menagerie's {_ROBOT} meshes: {exc}") from exc
 
 
 def load_allegro_spec() -> mujoco.MjSpec:

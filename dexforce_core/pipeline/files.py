@@ -30,7 +30,9 @@ def write_episode(
     """Write `ep` as a finished recording at `path`, labelled with its outcome; the
     metadata is `env.meta(...)` for the episode's initial configuration."""
     meta = env.meta(stage, seed, init=ep.init, k_f=k_f, source_id=source_id, extra=extra)
-    with RecordingWriter(path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml) as writer:
+    with RecordingWriter(
+        path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml, scene_assets=env.scene_assets
+    ) as writer:
         for frame in ep.frames:
             writer.write(frame)
         return writer.finish(success=ep.outcome.label, reason=ep.outcome.reason)

@@ -69,9 +69,18 @@ def annotate(
         copied = (m for m in rec.messages() if m[0] != tp.EVENTS)  # streamed, not held
         added = [(tp.EVENTS, e.log_time_ns, e.to_message()) for e in all_events]
         messages = itertools.chain(copied, added)
+        assets = rec.scene_assets()
 
         def write(tmp: Path) -> None:
-            write_recording(tmp, meta, rec.joint_names, rec.scene_xml, messages, dict(arrays))
+            write_recording(
+                tmp,
+                meta,
+                rec.joint_names,
+                rec.scene_xml,
+                messages,
+                dict(arrays),
+                scene_assets=assets,
+            )
 
         try:
             replace_atomically(path, write)

@@ -32,6 +32,7 @@ from dexforce_core.recording.frame import Frame, FrameLayout
 from dexforce_core.recording.guard import read_guard
 from dexforce_core.recording.integrity import check_integrity
 from dexforce_core.recording.meta import METADATA_NAME, RecordingMeta
+from dexforce_core.recording.scene_files import RESERVED
 from dexforce_core.validate import finite_float
 
 MAX_IMAGE_PIXELS = 4096 * 4096
@@ -164,6 +165,18 @@ class RecordingReader:
                 for _, _, m in self._mcap.iter_messages(topics=[tp.EVENTS], log_time_order=False)
             ]
         return sorted(found, key=lambda a: (a.t0, a.t1))
+
+    def scene_assets(self) -> dict[str, bytes]:
+        """The files the scene MJCF names (attachment name -> bytes, see `scene_files`);
+        {} for recordings written before they were stored."""
+        out: dict[str, bytes] = {}
+        with self._lock, read_guard(self.path, "read scene assets"):
+            for index in self._summary.attachment_indexes:
+                if index.name not in RESERVED:
+                    record = self._read_record(index.offset)
+                    if isinstance(record, Attachment):
+                        out[index.name] = record.data
+        return out
 
     def messages(self, topics: Sequence[str] | None = None) -> Iterator[Message]:
         """(topic, log time ns, JSON bytes) of `topics` (all when None), each topic in time

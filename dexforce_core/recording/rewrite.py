@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +14,7 @@ from dexforce_core.recording.chunks import ChunkedMcapWriter
 from dexforce_core.recording.decode import Message
 from dexforce_core.recording.meta import METADATA_NAME, RecordingMeta, metadata_record
 from dexforce_core.recording.paths import publish
+from dexforce_core.recording.scene_files import media_type
 
 TMP_SUFFIX = ".tmp"
 
@@ -26,15 +27,19 @@ def write_recording(
     messages: Iterable[Message],
     arrays: dict[str, np.ndarray],
     chunk_size: int = 128 * 1024,
+    scene_assets: Mapping[str, bytes] | None = None,
 ) -> None:
     """Write a complete, indexed recording to `dest` (which must not exist) and fsync it.
 
-    `messages` are (topic, log time ns, JSON bytes), each topic's in time order."""
+    `messages` are (topic, log time ns, JSON bytes), each topic's in time order;
+    `scene_assets` the files the scene MJCF names (see `scene_files`)."""
     with open(dest, "xb") as f:
         out = ChunkedMcapWriter(f, chunk_size=chunk_size)
         out.add_metadata(METADATA_NAME, metadata_record(meta, joint_names))
         if scene_xml is not None:
             out.add_attachment(tp.SCENE_ATTACHMENT, "application/xml", scene_xml.encode())
+        for name, data in (scene_assets or {}).items():
+            out.add_attachment(name, media_type(name), data)
         for topic, t_ns, data in messages:
             out.add(topic, t_ns, data)
         out.add_attachment(

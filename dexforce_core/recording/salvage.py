@@ -26,6 +26,7 @@ from dexforce_core.recording.guard import read_guard
 from dexforce_core.recording.meta import METADATA_NAME, PARTIAL_METADATA_NAME, RecordingMeta
 from dexforce_core.recording.paths import PARTIAL_SUFFIX, SUFFIX, final_path_for
 from dexforce_core.recording.rewrite import TMP_SUFFIX, replace_atomically, write_recording
+from dexforce_core.recording.scene_files import RESERVED
 
 log = logging.getLogger(__name__)
 _PER_FRAME = (*tp.STATE_TOPICS, tp.TF, tp.SCENE)
@@ -46,7 +47,7 @@ def salvage(partial_path: Path | str) -> Path:
     if final.exists():
         raise RecordingError(f"{final} exists; not overwriting it with the salvage of {partial}")
     with read_guard(partial, "salvage"):
-        record, scene_xml, messages = _scan(partial)
+        record, scene_xml, assets, messages = _scan(partial)
         if record is None:
             raise RecordingError(f"no {METADATA_NAME!r} metadata record survived")
         meta = RecordingMeta.from_record(record)
@@ -59,19 +60,25 @@ def salvage(partial_path: Path | str) -> Path:
             arrays["image_t"] = arrays["image_t"][arrays["image_t"] <= last / 1e9]
         meta = replace(meta, extra={**meta.extra, "salvaged": True})
         replace_atomically(
-            final, lambda tmp: write_recording(tmp, meta, joints, scene_xml, messages, arrays)
+            final,
+            lambda tmp: write_recording(
+                tmp, meta, joints, scene_xml, messages, arrays, scene_assets=assets
+            ),
         )
     partial.unlink()
     log.warning("salvaged %s: %d frames up to t=%.3f s", final, len(arrays["t"]), arrays["t"][-1])
     return final
 
 
-def _scan(partial: Path) -> tuple[dict[str, str] | None, str | None, list[TopicMessage]]:
-    """(metadata record, scene xml, [(topic, log ns, data)]) of every complete record
-    before the first incomplete or corrupt one. The metadata is the final `dexforce`
+def _scan(
+    partial: Path,
+) -> tuple[dict[str, str] | None, str | None, dict[str, bytes], list[TopicMessage]]:
+    """(metadata record, scene xml, scene assets, [(topic, log ns, data)]) of every
+    complete record before the first incomplete or corrupt one. The metadata is the final `dexforce`
     record if the writer got that far, else its start-of-recording copy."""
     records: dict[str, dict[str, str]] = {}
     scene_xml = None
+    assets: dict[str, bytes] = {}
     channels: dict[int, str] = {}
     messages: list[tuple[str, int, bytes]] = []
     with open(partial, "rb") as f:
@@ -85,10 +92,12 @@ def _scan(partial: Path) -> tuple[dict[str, str] | None, str | None, list[TopicM
                     records[rec.name] = dict(rec.metadata)
                 elif isinstance(rec, Attachment) and rec.name == tp.SCENE_ATTACHMENT:
                     scene_xml = rec.data.decode()
+                elif isinstance(rec, Attachment) and rec.name not in RESERVED:
+                    assets[rec.name] = rec.data
         except Exception as exc:  # the cut (or corruption): keep what came before
             log.info("%s: stopped reading at %s: %s", partial, type(exc).__name__, exc)
     record = records.get(METADATA_NAME, records.get(PARTIAL_METADATA_NAME))
-    return record, scene_xml, messages
+    return record, scene_xml, assets, messages
 
 
 def salvage_dir(root: Path | str) -> list[Path]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -33,6 +33,7 @@ from dexforce_core.recording.meta import (
     metadata_record,
 )
 from dexforce_core.recording.paths import SUFFIX, partial_path_for, publish
+from dexforce_core.recording.scene_files import check_assets, compile_scene, media_type
 from dexforce_core.validate import choice, finite_float
 
 log = logging.getLogger(__name__)
@@ -49,12 +50,16 @@ class RecordingWriter:
         meta: what the recording is; `meta.fingers` fixes the finger order of every array.
         joint_names: hand joint names, the order of `Frame.q`, `qd`, `tau` (J,).
         scene_xml: compiled scene MJCF, stored as attachment "scene.xml".
+        scene_assets: the files `scene_xml` names (path as the MJCF resolves it -> bytes),
+            each stored as an attachment of that name, so the recording compiles alone
+            (see `scene_files`). Without them the MJCF is stored as given.
         chunk_size: bytes of JSON after which a chunk is closed (4 KiB..64 MiB).
         flush_interval_s: wall-time seconds after which open chunks are closed and flushed.
         image_format: "jpeg" or "png" for /camera/wrist.
 
     Raises:
-        ConfigError: invalid argument, `path` exists, or a partial file is in the way.
+        ConfigError: invalid argument, `path` exists, a partial file is in the way, or
+            `scene_xml` does not compile from `scene_assets`.
     """
 
     def __init__(
@@ -64,6 +69,7 @@ class RecordingWriter:
         *,
         joint_names: Sequence[str],
         scene_xml: str | None = None,
+        scene_assets: Mapping[str, bytes] | None = None,
         chunk_size: int = 128 * 1024,
         flush_interval_s: float = 1.0,
         image_format: str = "jpeg",
@@ -74,6 +80,7 @@ class RecordingWriter:
         self.joint_names = _check_args(self.path, meta, joint_names, scene_xml, chunk_size)
         finite_float("flush_interval_s", flush_interval_s, lo=1e-3)
         self._image_format = choice("image format", image_format, IMAGE_FORMATS)
+        assets = _check_scene(scene_xml, scene_assets)
         try:
             self._file = open(self.partial_path, "xb")  # noqa: SIM115 - closed in finish/abort
         except FileExistsError:
@@ -87,6 +94,8 @@ class RecordingWriter:
         self._out.add_metadata(PARTIAL_METADATA_NAME, metadata_record(meta, self.joint_names))
         if scene_xml is not None:
             self._out.add_attachment(tp.SCENE_ATTACHMENT, "application/xml", scene_xml.encode())
+        for name, data in assets.items():
+            self._out.add_attachment(name, media_type(name), data)
         self._layout: FrameLayout | None = None
         self._rows = array_cache.ColumnBuffer()
         self._image_t: list[float] = []
@@ -216,6 +225,22 @@ def _check_args(
             f"allowed: [{MIN_CHUNK_SIZE}, {MAX_CHUNK_SIZE}] bytes"
         )
     return names
+
+
+def _check_scene(
+    scene_xml: str | None, scene_assets: Mapping[str, bytes] | None
+) -> dict[str, bytes]:
+    """The checked assets; with assets, the scene must compile from them alone."""
+    if scene_assets is None:
+        return {}
+    if scene_xml is None:
+        raise ConfigError("scene_assets were given without scene_xml")
+    assets = check_assets(scene_assets)
+    try:
+        compile_scene(scene_xml, assets)
+    except RecordingError as exc:
+        raise ConfigError(f"scene_xml with scene_assets: {exc}") from None
+    return assets
 
 
 def _check_image(image: object) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 
 from dexforce_core.constants import FRAME_HZ
 from dexforce_core.control import ImpedanceCfg, ImpedanceController
-from dexforce_core.hand import Hand, build_hand_spec, in_contact
+from dexforce_core.hand import Hand, build_hand_spec, in_contact, scene_assets
 from dexforce_core.kinds import Stage
 from dexforce_core.operator import KinestheticOperator, OperatorCfg
 from dexforce_core.recording import Frame, RecordingMeta
@@ -42,6 +42,7 @@ class TaskEnv:
         self.task.build(spec, self.variant)
         self.model = spec.compile()
         self.scene_xml = spec.to_xml()
+        self.scene_assets = scene_assets(self.scene_xml)  # the meshes it names, for recordings
         self.hand = Hand(self.model)
         self.sim = Sim(self.model)
         self.data = self.sim.data

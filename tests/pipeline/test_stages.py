@@ -34,10 +34,26 @@ def test_scene_xml_in_recording_compiles_alone(demo_file):
     from dexforce_core.hand import model_from_scene_xml
 
     reader = RecordingReader(demo_file[1])
-    model = model_from_scene_xml(reader.scene_xml, reader.meta.timestep)
+    model = model_from_scene_xml(reader.scene_xml, reader.meta.timestep, reader.scene_assets())
     env = TaskEnv("slide_cube")
     assert (model.nbody, model.nq, model.nu) == (env.model.nbody, env.model.nq, env.model.nu)
     assert model.opt.timestep == env.model.opt.timestep
+
+
+def test_the_mjcf_compiles_from_the_files_attachments_alone(demo_file):
+    """A plain MCAP reader and MuJoCo, no Menagerie: the meshes travel in the recording."""
+    import mujoco
+    from mcap.reader import make_reader
+
+    with open(demo_file[1], "rb") as f:
+        attachments = {a.name: a for a in make_reader(f).iter_attachments()}
+    xml = attachments.pop("scene.xml").data.decode()
+    attachments.pop("dexforce/arrays.bin")
+    assert all(a.media_type == "model/stl" for a in attachments.values())
+    model = mujoco.MjModel.from_xml_string(xml, {n: a.data for n, a in attachments.items()})
+    env = TaskEnv("slide_cube")
+    assert model.nmesh == env.model.nmesh == len(attachments) == 11
+    np.testing.assert_array_equal(model.mesh_vert, env.model.mesh_vert)
 
 
 def test_replay_records_stage2_with_images(demo_file, tmp_path):

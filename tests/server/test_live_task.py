@@ -89,3 +89,4 @@ def test_a_live_recording_is_a_replayable_kinesthetic_demo(adapter, tmp_path):
         t = rec.times
         np.testing.assert_allclose(np.diff(t), 1 / 30, atol=1e-6)
         assert {"operator", "objects/cube/pos", "links/ff_tip/pos"} <= set(rec.arrays())
+        assert set(rec.scene_assets()) == set(adapter._env.scene_assets)  # compiles alone
