@@ -9,7 +9,13 @@ schema into datatypes and rejects what it cannot map: every object schema lists 
 every array has typed, non-array items (tests/recording/test_schemas.py checks this).
 
 Chunk groups: the writer closes separate chunks for the state topics, the 3D-view topics,
-images and events, so that reading one kind of data decompresses only its chunks.
+the scene's models, images and events, so that reading one kind of data decompresses
+only its chunks.
+
+/scene/models is one message at the first frame: the hand's meshes and the objects'
+shapes, frame-locked to the /tf frames of their bodies (see `scene_models`). It is a
+topic of its own because a player that seeks shows the latest message of each topic:
+on /scene, the per-frame markers would replace the models.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ OPERATOR = "/operator"
 OBJECTS = "/objects"
 TF = "/tf"
 SCENE = "/scene"
+SCENE_MODELS = "/scene/models"
 CAMERA = "/camera/wrist"
 EVENTS = "/events"
 
@@ -57,6 +64,7 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(OBJECTS, "dexforce.ObjectPoses", "state"),
         TopicSpec(TF, "foxglove.FrameTransforms", "view"),
         TopicSpec(SCENE, "foxglove.SceneUpdate", "view"),
+        TopicSpec(SCENE_MODELS, "foxglove.SceneUpdate", "models"),
         TopicSpec(CAMERA, "foxglove.CompressedImage", "image"),
         TopicSpec(EVENTS, "foxglove.Event", "events"),
     )

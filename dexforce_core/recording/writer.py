@@ -15,6 +15,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,7 +35,11 @@ from dexforce_core.recording.meta import (
 )
 from dexforce_core.recording.paths import SUFFIX, partial_path_for, publish
 from dexforce_core.recording.scene_files import check_assets, compile_scene, media_type
+from dexforce_core.recording.scene_models import scene_models_message
 from dexforce_core.validate import choice, finite_float
+
+if TYPE_CHECKING:
+    import mujoco
 
 log = logging.getLogger(__name__)
 
@@ -80,7 +85,7 @@ class RecordingWriter:
         self.joint_names = _check_args(self.path, meta, joint_names, scene_xml, chunk_size)
         finite_float("flush_interval_s", flush_interval_s, lo=1e-3)
         self._image_format = choice("image format", image_format, IMAGE_FORMATS)
-        assets = _check_scene(scene_xml, scene_assets)
+        assets, self._scene_model = _check_scene(scene_xml, scene_assets)
         try:
             self._file = open(self.partial_path, "xb")  # noqa: SIM115 - closed in finish/abort
         except FileExistsError:
@@ -110,6 +115,7 @@ class RecordingWriter:
     def write(self, frame: Frame) -> None:
         """Append one frame (t strictly increasing, >= 0). Raises ConfigError on bad input."""
         self._check_open()
+        first = self._layout is None
         if self._layout is None:
             self._layout = FrameLayout.of_frame(frame, self.meta.fingers, self.joint_names)
         row = self._layout.row(frame)
@@ -120,6 +126,8 @@ class RecordingWriter:
             )
         image = None if frame.image is None else _check_image(frame.image)
         t_ns = to_ns(t)
+        if first:
+            self._add_scene_models(t_ns)
         for topic, data in frame_messages(row, self._layout, self.meta.k_f):
             self._out.add(topic, t_ns, data)
         if image is not None:
@@ -128,6 +136,16 @@ class RecordingWriter:
         self._rows.append(row)
         self._last_t = t
         self._out.maybe_flush()
+
+    def _add_scene_models(self, t_ns: int) -> None:
+        """/scene/models, once, at the first frame: the frames /tf will carry are known."""
+        if self._scene_model is None or self._layout is None:
+            return
+        frames = {n: n for n in self._layout.links}
+        frames |= {n: tp.OBJECT_FRAME_PREFIX + n for n in self._layout.objects}
+        message = scene_models_message(self._scene_model, frames, t_ns)
+        if message is not None:
+            self._out.add(tp.SCENE_MODELS, t_ns, message)
 
     def add_event(
         self, t0: float, t1: float, label: str, notes: str = "", kind: str = "annotation"
@@ -229,18 +247,21 @@ def _check_args(
 
 def _check_scene(
     scene_xml: str | None, scene_assets: Mapping[str, bytes] | None
-) -> dict[str, bytes]:
-    """The checked assets; with assets, the scene must compile from them alone."""
-    if scene_assets is None:
-        return {}
-    if scene_xml is None:
+) -> tuple[dict[str, bytes], mujoco.MjModel | None]:
+    """(checked assets, compiled scene for /scene/models). With assets, the scene must
+    compile from them alone; without, a scene that does not compile gets no models."""
+    if scene_assets is not None and scene_xml is None:
         raise ConfigError("scene_assets were given without scene_xml")
-    assets = check_assets(scene_assets)
+    if scene_xml is None:
+        return {}, None
+    assets = {} if scene_assets is None else check_assets(scene_assets)
     try:
-        compile_scene(scene_xml, assets)
+        return assets, compile_scene(scene_xml, assets)
     except RecordingError as exc:
-        raise ConfigError(f"scene_xml with scene_assets: {exc}") from None
-    return assets
+        if scene_assets is not None:
+            raise ConfigError(f"scene_xml with scene_assets: {exc}") from None
+        log.warning("%s; the recording gets no /scene/models (pass scene_assets)", exc)
+        return assets, None
 
 
 def _check_image(image: object) -> np.ndarray:

@@ -78,7 +78,7 @@ class OpenAirpods(Task):
         partial="lid opened >= 15 deg but fell closed, or the case tipped over",
         duration_s=5.5,
     )
-    object_names = ("case",)
+    object_names = ("case", "lid")  # the lid on /tf too, so viewers show it open
     hand_cfg = HandCfg(palm_pos=(0.0, 0.0, 0.105))  # 10 mm lower: the index reaches the lid's arc
     # The thumb rests 6 mm above its press point (lower, it would touch the case and
     # push it while the scene settles).

@@ -14,7 +14,26 @@ from dexforce_core.recording import Frame, RecordingMeta, RecordingWriter
 
 JOINTS = tuple(f"{f}j{i}" for f in ("ff", "mf", "rf", "th") for i in range(4))
 LINKS = ("palm", "ff_distal", "th_distal")
-SCENE_XML = "<mujoco model='test'><worldbody/></mujoco>"
+SCENE_XML = """<mujoco model="test">
+  <worldbody>
+    <geom name="table" type="box" size="0.3 0.3 0.01" pos="0 0 -0.01"/>
+    <geom name="hidden" type="sphere" size="0.5" group="3"/>
+    <body name="cube" pos="0.1 0 0.05">
+      <freejoint/>
+      <geom type="box" size="0.02 0.02 0.02" rgba="0.8 0.2 0.2 1"/>
+      <body name="handle" pos="0 0 0.03"><geom type="capsule" size="0.005 0.01"/></body>
+    </body>
+    <body name="palm" pos="0 0 0.2">
+      <geom type="sphere" size="0.01"/>
+      <geom type="cylinder" size="0.01 0.02" pos="0 0 0.02" euler="90 0 0"/>
+    </body>
+    <body name="loose" pos="0 0.2 0">
+      <freejoint/><geom type="ellipsoid" size="0.01 0.02 0.03"/>
+    </body>
+  </worldbody>
+</mujoco>"""
+"""A scene of primitives: a table, a cube (an object of `make_frames`) with a welded
+capsule handle, the "palm" link, and a free body that no frame follows."""
 
 
 def foxglove_schema_dir() -> Path | None:

@@ -134,14 +134,18 @@ def test_mcap_level_contract(tmp_path):
         reader = make_reader(f)
         summary = reader.get_summary()
         topics = ["/hand/fingertips", "/hand/joints", "/hand/targets", "/objects", "/tf", "/scene"]
-        assert {c.topic for c in summary.channels.values()} == {*topics, "/camera/wrist"}
+        assert {c.topic for c in summary.channels.values()} == {
+            *topics,
+            "/scene/models",
+            "/camera/wrist",
+        }
         assert all(c.message_encoding == "json" for c in summary.channels.values())
         assert all(s.encoding == "jsonschema" for s in summary.schemas.values())
         assert {ci.compression for ci in summary.chunk_indexes} == {"zstd"}
         for _, _, message in reader.iter_messages(topics=["/hand/fingertips"]):
             t = json.loads(message.data)["t"]
             assert message.log_time == message.publish_time == round(t * 1e9)
-        [record] = [m for m in reader.iter_metadata() if m.name == "dexforce"][-1:]
+        [record] = [m for m in reader.iter_metadata() if m.name == "dexforce"]
         assert all(isinstance(v, str) for v in record.metadata.values())
         assert json.loads(record.metadata["joint_names"]) == list(JOINTS)
         assert record.metadata["stage"] == "replay" and json.loads(record.metadata["k_f"]) == 0.0045
