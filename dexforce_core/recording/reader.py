@@ -144,16 +144,40 @@ class RecordingReader:
         image_t = self.arrays().get("image_t")
         if image_t is None or len(image_t) == 0:
             return None
-        i = int(np.searchsorted(image_t, t))
-        if i == len(image_t) or (i > 0 and t - image_t[i - 1] <= image_t[i] - t):
-            i -= 1
-        t_ns = to_ns(float(image_t[i]))
+        t_ns = to_ns(float(image_t[_nearest(image_t, np.array([t]))[0]]))
         with self._lock, read_guard(self.path, f"read the image at {t} s"):
             for _, _, message in self._mcap.iter_messages(
                 topics=[tp.CAMERA], starting_at=t_ns, ending_at=t_ns, log_time_order=False
             ):
                 return _decode_image(message.data)
         raise RecordingError(f"{self.path}: no {tp.CAMERA} message at {t_ns} ns")
+
+    def images_at(self, times: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """The wrist images nearest each of `times` s, as `image_at` picks them, read in one
+        pass over /camera/wrist (each image decoded once).
+
+        Returns:
+            images (len(times), H, W, 3) uint8 and their times (len(times),) s.
+
+        Raises:
+            RecordingError: no images, or images of different sizes.
+        """
+        image_t = self.arrays().get("image_t")
+        if image_t is None or len(image_t) == 0:
+            raise RecordingError(f"{self.path} has no wrist images")
+        pick = _nearest(image_t, np.asarray(times, dtype=float))
+        wanted = {to_ns(float(image_t[i])): i for i in np.unique(pick)}
+        decoded: dict[int, np.ndarray] = {}
+        for _, t_ns, data in self.messages([tp.CAMERA]):
+            if t_ns in wanted and wanted[t_ns] not in decoded:
+                decoded[wanted[t_ns]] = _decode_image(data)
+        missing = sorted(set(wanted.values()) - set(decoded))
+        if missing:
+            raise RecordingError(f"{self.path}: no {tp.CAMERA} message at {image_t[missing]} s")
+        shapes = {a.shape for a in decoded.values()}
+        if len(shapes) > 1:
+            raise RecordingError(f"{self.path}: wrist images of several sizes {sorted(shapes)}")
+        return np.stack([decoded[i] for i in pick]), image_t[pick]
 
     def events(self) -> list[Annotation]:
         """The /events annotations, sorted by start time."""
@@ -247,6 +271,15 @@ def read_meta(path: Path | str) -> RecordingMeta:
     """The metadata of the recording at `path` (opens and closes the file)."""
     with RecordingReader(path) as reader:
         return reader.meta
+
+
+def _nearest(sorted_t: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Index of the element of `sorted_t` nearest each of `t` (the earlier one on a tie)."""
+    i = np.searchsorted(sorted_t, t)
+    before = np.maximum(i - 1, 0)
+    after = np.minimum(i, len(sorted_t) - 1)
+    take_before = (i == len(sorted_t)) | ((i > 0) & (t - sorted_t[before] <= sorted_t[after] - t))
+    return np.where(take_before, before, after)
 
 
 def _freeze(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

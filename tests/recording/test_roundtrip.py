@@ -9,7 +9,7 @@ import pytest
 from mcap.reader import make_reader
 from rec_helpers import JOINTS, SCENE_XML, demo_recording, make_frames, make_meta, write
 
-from dexforce_core.errors import ConfigError
+from dexforce_core.errors import ConfigError, RecordingError
 from dexforce_core.recording import Frame, RecordingReader, RecordingWriter
 
 
@@ -150,3 +150,17 @@ def test_mcap_level_contract(tmp_path):
         assert json.loads(record.metadata["joint_names"]) == list(JOINTS)
         assert record.metadata["stage"] == "replay" and json.loads(record.metadata["k_f"]) == 0.0045
         assert [a.name for a in reader.iter_attachments()][0] == "scene.xml"
+
+
+def test_images_at_picks_what_image_at_picks_in_one_pass(tmp_path):
+    recording = demo_recording(tmp_path)  # an image every 3rd frame
+    with RecordingReader(recording) as rec:
+        t = np.concatenate([rec.times, [-1.0, 99.0]])
+        images, image_t = rec.images_at(t)
+        assert images.shape == (len(t), 24, 32, 3) and images.dtype == np.uint8
+        for k in range(len(t)):
+            np.testing.assert_array_equal(images[k], rec.image_at(t[k]))
+        assert np.abs(image_t[:-2] - rec.times).max() <= 2 / 30 + 1e-9  # frames 58, 59: 57
+    with RecordingReader(write(tmp_path / "b.mcap", make_frames(3))) as rec:
+        with pytest.raises(RecordingError, match="no wrist images"):
+            rec.images_at([0.0])
