@@ -28,3 +28,7 @@ class NotFoundError(DexForceError, KeyError):
 
     def __str__(self) -> str:  # KeyError quotes its message; we want it plain.
         return str(self.args[0]) if self.args else ""
+
+
+class MissingDependencyError(DexForceError):
+    """An optional dependency is not installed; the message names the pip extra to install."""

@@ -152,7 +152,7 @@ class RecordingReader:
                 return _decode_image(message.data)
         raise RecordingError(f"{self.path}: no {tp.CAMERA} message at {t_ns} ns")
 
-    def images_at(self, times: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    def images_at(self, times: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The wrist images nearest each of `times` s, as `image_at` picks them, read in one
         pass over /camera/wrist (each image decoded once).
 
