@@ -38,3 +38,11 @@ OBSERVATIONS: tuple[Observation, ...] = get_args(Observation)
 ModelSize = Literal["tiny", "small", "paper"]
 MODEL_SIZES: tuple[ModelSize, ...] = get_args(ModelSize)
 """Diffusion Policy U-Net widths: tiny (tests), small (CPU), paper (256/512/1024)."""
+
+ExportFormat = Literal["lerobot", "zarr"]
+EXPORT_FORMATS: tuple[ExportFormat, ...] = get_args(ExportFormat)
+"""Dataset formats of other tools: LeRobot v3.0, Diffusion Policy's ReplayBuffer zarr."""
+
+VideoCodec = Literal["av1", "h264"]
+VIDEO_CODECS: tuple[VideoCodec, ...] = get_args(VideoCodec)
+"""Codecs of an exported LeRobot video: AV1 (LeRobot's default), h264 (the fallback)."""

@@ -12,7 +12,7 @@ An episode at `fps` keeps every `rate_hz / fps`-th frame (30 Hz -> 10 Hz keeps f
   the object), then per finger moment (3, N m), then the 16 joint angles q (rad);
 - action (Da,): per used finger the force-informed target x_f (3, m) recorded with the
   replay, or with action "observed" the next frame's x_o (the last frame repeats);
-  the same definition the project's own training uses (`learn.features`).
+  the same definition the project's own training uses (`episode_arrays`).
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from dexforce_core.episode_arrays import action_features, resample
 from dexforce_core.errors import ConfigError, RecordingError
 from dexforce_core.kinds import ACTIONS, Action
-from dexforce_core.learn.features import action_features, resample
 from dexforce_core.recording import RecordingReader
 from dexforce_core.recording.guard import read_guard
 from dexforce_core.recording.integrity import check_integrity

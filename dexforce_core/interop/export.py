@@ -11,20 +11,17 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any
 
 from dexforce_core.errors import ConfigError, NotFoundError
 from dexforce_core.interop.episodes import ExportCfg, plan
 from dexforce_core.interop.output import check_out, staged_folder
-from dexforce_core.interop.video import VIDEO_CODECS, VideoCodec
-from dexforce_core.kinds import Action
+from dexforce_core.kinds import EXPORT_FORMATS, VIDEO_CODECS, Action, ExportFormat, VideoCodec
 from dexforce_core.recording import catalog
 from dexforce_core.validate import choice
 
 log = logging.getLogger(__name__)
 
-ExportFormat = Literal["lerobot", "zarr"]
-FORMATS: tuple[ExportFormat, ...] = get_args(ExportFormat)
 Progress = Callable[[float, str], None]
 _CHECKED = 0.05  # progress once the selection is checked
 
@@ -92,7 +89,7 @@ def export(
         RecordingError: with `strict`, recordings failing their integrity check.
         MissingDependencyError: the `export` extra is not installed.
     """
-    choice("export format", format, FORMATS)
+    choice("export format", format, EXPORT_FORMATS)
     choice("video codec", video_codec, VIDEO_CODECS)
     cfg = ExportCfg(fps=fps, action=action, images=images)
     out = check_out(Path(out), overwrite)  # before reading anything

@@ -32,7 +32,8 @@ import numpy as np
 from dexforce_core.interop.episodes import Episode, ExportCfg, Plan, load
 from dexforce_core.interop.requirements import require
 from dexforce_core.interop.stats import PixelHistogram, Stats, as_json, vector_stats
-from dexforce_core.interop.video import VideoCodec, VideoWriter, encoder_info
+from dexforce_core.interop.video import VideoWriter, encoder_info
+from dexforce_core.kinds import VideoCodec
 
 CODEBASE_VERSION = "v3.0"
 ROBOT_TYPE = "wonik_allegro_right"

@@ -13,16 +13,15 @@ import os
 from fractions import Fraction
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.interop.requirements import require
+from dexforce_core.kinds import VIDEO_CODECS, VideoCodec
 from dexforce_core.validate import choice
 
-VideoCodec = Literal["av1", "h264"]
-VIDEO_CODECS: tuple[VideoCodec, ...] = ("av1", "h264")
 PIX_FMT = "yuv420p"
 _ENCODERS: dict[str, tuple[str, dict[str, Any]]] = {
     "av1": ("libsvtav1", {"g": 2, "crf": 30, "preset": 12}),

@@ -20,15 +20,16 @@ not used.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
+from dexforce_core.episode_arrays import Episode, action_features, resample
 from dexforce_core.errors import ConfigError
 from dexforce_core.hand import in_contact
 from dexforce_core.kinds import Action, Observation
 
-Episode = Mapping[str, np.ndarray]
+__all__ = ["Episode", "action_features", "resample"]  # re-exported: defined in episode_arrays
 
 # Which per-finger signals each observation variant concatenates, in order.
 OBS_PARTS: dict[Observation, tuple[str, ...]] = {
@@ -40,11 +41,6 @@ OBS_PARTS: dict[Observation, tuple[str, ...]] = {
     "state": ("object_pose", "goal", "x_o"),
 }
 _FINGER_VECTORS = ("x_o", "f", "moment", "targets")
-
-
-def resample(episode: Episode, stride: int) -> dict[str, np.ndarray]:
-    """Keep frames 0, stride, 2 stride, ... of every array (30 Hz -> 10 Hz for stride 3)."""
-    return {key: np.asarray(value)[::stride] for key, value in episode.items()}
 
 
 def episode_length(episode: Episode, needed: Sequence[str]) -> int:
@@ -124,17 +120,3 @@ def state_features(
         else:
             parts.append(np.asarray(episode[key])[:, fingers].reshape(t_len, -1))
     return np.concatenate(parts, axis=1).astype(np.float32)
-
-
-def action_features(episode: Episode, action: Action, fingers: Sequence[int]) -> np.ndarray:
-    """Action per frame, shape `(T, 3 * n_used)` float32, flattened finger-major.
-
-    `force_informed`: the recorded targets `x_f` at the frame; `observed`: the next
-    frame's observed fingertip positions `x_o` (the last frame repeats itself).
-    """
-    if action == "force_informed":
-        values = np.asarray(episode["targets"])[:, fingers]
-    else:
-        x_o = np.asarray(episode["x_o"])[:, fingers]
-        values = np.concatenate([x_o[1:], x_o[-1:]], axis=0)
-    return values.reshape(len(values), -1).astype(np.float32)

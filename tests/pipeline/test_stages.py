@@ -56,9 +56,15 @@ def test_the_mjcf_compiles_from_the_files_attachments_alone(demo_file):
     np.testing.assert_array_equal(model.mesh_vert, env.model.mesh_vert)
 
 
-def test_replay_records_stage2_with_images(demo_file, tmp_path):
+@pytest.fixture(scope="module")
+def replay_file(demo_file, tmp_path_factory):
+    """A Stage-2 replay of the demo with 128x128 wrist images (its result dict)."""
+    return replay(demo_file[1], tmp_path_factory.mktemp("stage2"), images=True)
+
+
+def test_replay_records_stage2_with_images(demo_file, replay_file):
     out, path = demo_file
-    result = replay(path, tmp_path, images=True)
+    result = replay_file
     assert result["outcome"] == "success"
     reader = RecordingReader(result["recording"], validate=True)
     assert reader.meta.stage == "replay" and reader.meta.k_f == 0.0045
@@ -68,6 +74,23 @@ def test_replay_records_stage2_with_images(demo_file, tmp_path):
     np.testing.assert_allclose(
         reader.arrays()["targets"], src["x_o"] + 0.0045 * src["f"], atol=1e-9
     )
+
+
+def test_a_real_replay_exports_to_lerobot_and_zarr(replay_file, tmp_path):
+    import zarr
+
+    from dexforce_core.interop.export import export
+
+    lerobot = export("lerobot", [replay_file["recording"]], tmp_path / "ds", fps=10)
+    info = json.loads((tmp_path / "ds/meta/info.json").read_text())
+    assert info["features"]["observation.images.wrist"]["shape"] == [128, 128, 3]
+    dp = export("zarr", [replay_file["recording"]], tmp_path / "dp.zarr")
+    root = zarr.open_group(str(tmp_path / "dp.zarr"), mode="r")
+    with RecordingReader(replay_file["recording"]) as rec:
+        n = len(rec.times)
+        np.testing.assert_array_equal(root["data/img"][n // 2], rec.image_at(rec.times[n // 2]))
+    assert root["meta/episode_ends"][:].tolist() == [n] == [dp["frames"]]
+    assert lerobot["frames"] == len(range(0, n, 3))
 
 
 def test_replay_observed_targets_fails(demo_file, tmp_path):
