@@ -16,6 +16,9 @@ store lists them):
            out_dir = policies/<run>
 - evaluate `dexforce_core.learn.runs:evaluate(checkpoint, out_dir, n, variant, seed)`:
            checkpoint = the run folder policies/<run>, out_dir = the data dir
+- export   `dexforce_core.interop.export:export(format, recordings, out, fps, action, images,
+           video_codec, strict, overwrite)`: recordings = paths (the named ones, or the
+           task's matching stage and label), out = exports/<name> (<name>.zarr for zarr)
 """
 
 from __future__ import annotations
@@ -32,8 +35,17 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validat
 from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
-from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
-from server.paths import NAME_PATTERN, existing_recording, policy_dir
+from dexforce_core.kinds import (
+    Action,
+    ExportFormat,
+    ModelSize,
+    Observation,
+    Stage,
+    TargetKind,
+    VideoCodec,
+)
+from dexforce_core.recording.catalog import LabelFilter
+from server.paths import NAME_PATTERN, existing_recording, export_dir, policy_dir
 
 log = logging.getLogger(__name__)
 
@@ -150,6 +162,30 @@ class EvaluateParams(_Params):
     seed: Seed = Field(10_000, description="first initial-configuration seed (demos use 0..N)")
 
 
+class ExportParams(_Params):
+    """Export recordings as a dataset in `<data_dir>/exports/<name>`: the named
+    `recordings`, else those of `task` whose metadata matches `stage` and `label`."""
+
+    format: ExportFormat
+    task: TaskName | None = None
+    stage: Stage | None = "replay"
+    label: LabelFilter | None = None
+    recordings: list[RecordingRef] | None = Field(None, min_length=1, max_length=10_000)
+    name: Name | None = Field(None, description="output folder; new one when omitted")
+    fps: int = Field(30, ge=1, le=30, description="a divisor of 30 Hz, e.g. 30 or 10")
+    action: Action = "force_informed"
+    images: bool = Field(True, description="wrist images (LeRobot video, zarr data/img)")
+    video_codec: VideoCodec = "av1"
+    strict: bool = Field(False, description="refuse if a recording fails its integrity check")
+    overwrite: bool = False
+
+    @model_validator(mode="after")
+    def _something_selected(self) -> ExportParams:
+        if self.recordings is None and self.task is None:
+            raise ValueError("name the recordings, or a task whose recordings to export")
+        return self
+
+
 @dataclass(frozen=True)
 class JobContext:
     """What `prepare` may consult: the data dir and a lister of stored recordings."""
@@ -256,8 +292,36 @@ def _evaluate(p: EvaluateParams, ctx: JobContext) -> dict[str, Any]:
     }
 
 
+def _export(p: ExportParams, ctx: JobContext) -> dict[str, Any]:
+    from dexforce_core.interop.export import select
+    from dexforce_core.interop.output import check_out
+
+    if p.recordings is not None:
+        by_task: dict[str, list[str]] = {}
+        for ref in p.recordings:
+            by_task.setdefault(ref.task, []).append(ref.id)
+        if len(by_task) > 1:
+            detail = "; ".join(f"{t}: {', '.join(ids)}" for t, ids in by_task.items())
+            raise ConfigError(f"recordings of mixed tasks cannot form one dataset: {detail}")
+        task = next(iter(by_task))
+        paths = [_recording(ctx.data_dir, r) for r in p.recordings]
+    else:
+        task = str(p.task)
+        paths = select(ctx.data_dir, task, stage=p.stage, label=p.label)
+    name = p.name or f"{task}-{p.format}-{uuid.uuid4().hex[:8]}"
+    try:
+        out = export_dir(ctx.data_dir, name)
+    except NotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    if p.format == "zarr" and out.suffix != ".zarr":
+        out = out.with_name(out.name + ".zarr")
+    check_out(out, p.overwrite)  # 422 now rather than a failed job
+    fields = ("format", "fps", "action", "images", "video_codec", "strict", "overwrite")
+    return {"recordings": paths, "out": out, **{f: getattr(p, f) for f in fields}}
+
+
 def default_kinds() -> JobKinds:
-    """The built-in kinds: collect, replay, sweep, train, evaluate."""
+    """The built-in kinds: collect, replay, sweep, train, evaluate, export."""
     return JobKinds(
         (
             JobKind(
@@ -286,6 +350,13 @@ def default_kinds() -> JobKinds:
                 "dexforce_core.learn.runs:evaluate",
                 _evaluate,
                 "rollouts",
+            ),
+            JobKind(
+                "export",
+                ExportParams,
+                "dexforce_core.interop.export:export",
+                _export,
+                "LeRobot / DP zarr dataset",
             ),
         )
     )

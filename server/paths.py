@@ -18,6 +18,7 @@ from dexforce_core.recording.paths import recording_file
 NAME_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
 _NAME_RE = re.compile(NAME_PATTERN)
 POLICIES_DIR = "policies"
+EXPORTS_DIR = "exports"
 TMP_DIR = ".tmp"
 
 
@@ -62,6 +63,12 @@ def policy_dir(data_dir: Path, run: str) -> Path:
     """`<data_dir>/policies/<run>`, validated and confined (it may not exist)."""
     check_name("policy run", run, NotFoundError)
     return confine(data_dir, data_dir / POLICIES_DIR / run)
+
+
+def export_dir(data_dir: Path, name: str) -> Path:
+    """`<data_dir>/exports/<name>`, validated and confined (it may not exist)."""
+    check_name("export name", name, NotFoundError)
+    return confine(data_dir, data_dir / EXPORTS_DIR / name)
 
 
 def relative(data_dir: Path, path: Path | str) -> str | None:

@@ -143,5 +143,5 @@ def test_unknown_task_lists_the_known_ones(client) -> None:
 
 def test_job_kinds_are_listed_with_their_schemas(client) -> None:
     kinds = {k["name"]: k for k in client.get("/api/jobs/kinds").json()}
-    assert set(kinds) == {"collect", "replay", "sweep", "train", "evaluate"}
+    assert set(kinds) == {"collect", "replay", "sweep", "train", "evaluate", "export"}
     assert kinds["replay"]["params_schema"]["properties"]["k_f"]["maximum"] == 0.05
