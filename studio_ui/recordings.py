@@ -44,13 +44,17 @@ class RecordingsPanel:
         self._by_label: dict[str, tuple[str, str]] = {}
         self._wire()
 
+    def shown(self) -> list[RecordingInfo]:
+        """The recordings the current filters select (what the picker lists)."""
+        pick = lambda v: None if v == ALL else str(v)  # noqa: E731
+        return self.store.list(
+            pick(self.task.value), pick(self.stage.value), pick(self.label.value)
+        )
+
     def refresh(self, select: tuple[str, str] | None = None) -> list[RecordingInfo]:
         """Re-list with the current filters; `select` marks that recording as picked."""
-        pick = lambda v: None if v == ALL else str(v)  # noqa: E731
         try:
-            infos = self.store.list(
-                pick(self.task.value), pick(self.stage.value), pick(self.label.value)
-            )
+            infos = self.shown()
         except DexForceError as exc:
             self.summary.content = f"⚠ {exc}"
             return []

@@ -24,6 +24,7 @@ from dexforce_core.errors import ConfigError, DexForceError, NotFoundError
 from server.live import LiveUnavailableError
 from server.services import Services
 from studio_ui.annotate import AnnotatePanel
+from studio_ui.export_panel import ExportPanel
 from studio_ui.frame_loop import FrameLoop
 from studio_ui.live_panel import LivePanel
 from studio_ui.plot import ForceChart, live_chart
@@ -95,6 +96,7 @@ class Studio:
             self.recordings = RecordingsPanel(
                 self.server, s.store, self.load_recording, self._load_failed
             )
+            self.export = ExportPanel(self.server, s.jobs, self.recordings.shown)
         with tabs.add_tab("Live", viser.Icon.HAND_FINGER):
             self.live = LivePanel(self.server, s.live, self.activate_live, self._recorded)
         with tabs.add_tab("k_f & Stage 2", viser.Icon.ADJUSTMENTS_HORIZONTAL):
