@@ -15,7 +15,7 @@ ifneq ($(MENAGERIE_ROOT),)
 export MENAGERIE_ROOT
 endif
 
-.PHONY: install studio serve test check format bench clean
+.PHONY: install studio serve test check format bench clean lerobot-check
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -56,3 +56,21 @@ bench: install
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+
+# LeRobot itself loads an export (outside CI): lerobot 0.6.1 needs Python >= 3.12 and
+# torch < 2.12, which conflict with the project's pins, so it gets a venv of its own,
+# outside the repository. On x86_64 PyPI serves CUDA builds of torch (several GB).
+LEROBOT_PYTHON ?= $(HOME)/.pyenv/versions/3.12.1/bin/python
+LEROBOT_ENV    ?= $(abspath ../envs/lerobot)
+LEROBOT_TORCH  ?= torch==2.9.1 torchvision==0.24.1
+LEROBOT_OUT    ?= $(abspath ../envs/lerobot-check)
+
+$(LEROBOT_ENV)/.installed:
+	$(LEROBOT_PYTHON) -m venv $(LEROBOT_ENV)
+	$(LEROBOT_ENV)/bin/pip install -q "lerobot[dataset]==0.6.1" $(LEROBOT_TORCH)
+	touch $@
+
+lerobot-check: install $(LEROBOT_ENV)/.installed
+	rm -rf $(LEROBOT_OUT)
+	$(PY) tools/lerobot_check/make_export.py $(LEROBOT_OUT)
+	HF_HUB_OFFLINE=1 $(LEROBOT_ENV)/bin/python tools/lerobot_check/check.py $(LEROBOT_OUT)

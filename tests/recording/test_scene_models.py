@@ -6,11 +6,12 @@ import base64
 import io
 import json
 
+import jsonschema
 import numpy as np
 import pytest
 import trimesh
 from mcap.reader import make_reader
-from rec_helpers import demo_recording
+from rec_helpers import demo_recording, foxglove_schema_dir
 
 from dexforce_core.hand import JOINT_NAMES
 from dexforce_core.recording import RecordingWriter
@@ -82,6 +83,10 @@ def test_foxglove_math_puts_every_hand_mesh_where_mujoco_has_it(tmp_path):
             w.write(env.frame())
     topics = _topics(path)
     [(_, update)] = topics[tp.SCENE_MODELS]
+    schemas = foxglove_schema_dir()
+    if schemas is not None:  # Foxglove's own SceneUpdate schema accepts the embedded models
+        schema = json.loads((schemas / "SceneUpdate.json").read_text())
+        jsonschema.Draft202012Validator(schema).validate(update)
     tf = _tf(topics[tp.TF][-1][1])  # the last frame: the state env.data holds now
     frames = {e["frame_id"] for e in update["entities"]}
     assert {"world", "palm", "ff_distal", "th_tip", "object/case", "object/lid"} <= frames
