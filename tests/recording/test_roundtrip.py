@@ -161,6 +161,6 @@ def test_images_at_picks_what_image_at_picks_in_one_pass(tmp_path):
         for k in range(len(t)):
             np.testing.assert_array_equal(images[k], rec.image_at(t[k]))
         assert np.abs(image_t[:-2] - rec.times).max() <= 2 / 30 + 1e-9  # frames 58, 59: 57
-    with RecordingReader(write(tmp_path / "b.mcap", make_frames(3))) as rec:
-        with pytest.raises(RecordingError, match="no wrist images"):
-            rec.images_at([0.0])
+    no_images = write(tmp_path / "b.mcap", make_frames(3))
+    with RecordingReader(no_images) as rec, pytest.raises(RecordingError, match="no wrist images"):
+        rec.images_at([0.0])
