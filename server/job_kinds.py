@@ -32,7 +32,7 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
-from dexforce_core.constants import K_F_DEFAULT
+from dexforce_core.constants import FRAME_HZ, K_F_DEFAULT
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
 from dexforce_core.kinds import (
@@ -183,6 +183,8 @@ class ExportParams(_Params):
     def _something_selected(self) -> ExportParams:
         if self.recordings is None and self.task is None:
             raise ValueError("name the recordings, or a task whose recordings to export")
+        if FRAME_HZ % self.fps:
+            raise ValueError(f"fps={self.fps} does not divide {FRAME_HZ:g} Hz; e.g. 30 or 10")
         return self
 
 

@@ -68,6 +68,7 @@ def test_images_asked_of_recordings_without_them_fail_the_job_by_name(client, re
         ({"format": "lerobot"}, "name the recordings, or a task"),
         ({"format": "parquet", "task": TASK}, "format"),
         ({"format": "zarr", "task": TASK, "fps": 0}, "fps"),
+        ({"format": "zarr", "task": TASK, "fps": 7}, "fps=7 does not divide 30 Hz"),
         ({"format": "zarr", "task": TASK, "name": "../up"}, "name"),
         ({"format": "zarr", "task": TASK, "stage": "rollout"}, "no recordings of task"),
         ({"format": "zarr", "recordings": []}, "recordings"),
