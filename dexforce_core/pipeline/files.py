@@ -33,7 +33,9 @@ def write_episode(
     On any failure (a full disk: StorageError) nothing is left at `path` or beside it:
     the episode is in memory, so a run that failed is repeated, not salvaged."""
     meta = env.meta(stage, seed, init=ep.init, k_f=k_f, source_id=source_id, extra=extra)
-    writer = RecordingWriter(path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml)
+    writer = RecordingWriter(
+        path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml, scene_assets=env.scene_assets
+    )
     try:
         for frame in ep.frames:
             writer.write(frame)

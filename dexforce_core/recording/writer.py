@@ -17,10 +17,10 @@ from __future__ import annotations
 import errno
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
 
@@ -32,9 +32,19 @@ from dexforce_core.recording.chunks import ChunkedMcapWriter
 from dexforce_core.recording.encode import frame_messages, image_message
 from dexforce_core.recording.events import Annotation, to_ns
 from dexforce_core.recording.frame import Frame, FrameLayout
-from dexforce_core.recording.meta import METADATA_NAME, RecordingMeta, metadata_record
+from dexforce_core.recording.meta import (
+    METADATA_NAME,
+    PARTIAL_METADATA_NAME,
+    RecordingMeta,
+    metadata_record,
+)
 from dexforce_core.recording.paths import SUFFIX, partial_path_for, publish
+from dexforce_core.recording.scene_files import check_assets, compile_scene, media_type
+from dexforce_core.recording.scene_models import scene_models_message
 from dexforce_core.validate import choice, finite_float
+
+if TYPE_CHECKING:
+    import mujoco
 
 log = logging.getLogger(__name__)
 
@@ -50,12 +60,16 @@ class RecordingWriter:
         meta: what the recording is; `meta.fingers` fixes the finger order of every array.
         joint_names: hand joint names, the order of `Frame.q`, `qd`, `tau` (J,).
         scene_xml: compiled scene MJCF, stored as attachment "scene.xml".
+        scene_assets: the files `scene_xml` names (path as the MJCF resolves it -> bytes),
+            each stored as an attachment of that name, so the recording compiles alone
+            (see `scene_files`). Without them the MJCF is stored as given.
         chunk_size: bytes of JSON after which a chunk is closed (4 KiB..64 MiB).
         flush_interval_s: wall-time seconds after which open chunks are closed and flushed.
         image_format: "jpeg" or "png" for /camera/wrist.
 
     Raises:
-        ConfigError: invalid argument, `path` exists, or a partial file is in the way.
+        ConfigError: invalid argument, `path` exists, a partial file is in the way, or
+            `scene_xml` does not compile from `scene_assets`.
     """
 
     def __init__(
@@ -65,6 +79,7 @@ class RecordingWriter:
         *,
         joint_names: Sequence[str],
         scene_xml: str | None = None,
+        scene_assets: Mapping[str, bytes] | None = None,
         chunk_size: int = 128 * 1024,
         flush_interval_s: float = 1.0,
         image_format: str = "jpeg",
@@ -75,6 +90,7 @@ class RecordingWriter:
         self.joint_names = _check_args(self.path, meta, joint_names, scene_xml, chunk_size)
         finite_float("flush_interval_s", flush_interval_s, lo=1e-3)
         self._image_format = choice("image format", image_format, IMAGE_FORMATS)
+        assets, self._scene_model = _check_scene(scene_xml, scene_assets)
         try:
             self._file = open(self.partial_path, "xb")  # noqa: SIM115 - closed in finish/abort
         except FileExistsError:
@@ -87,9 +103,12 @@ class RecordingWriter:
             self._out = ChunkedMcapWriter(
                 self._file, chunk_size=chunk_size, flush_interval_s=flush_interval_s
             )
-            self._out.add_metadata(METADATA_NAME, metadata_record(meta, self.joint_names))
+            # Under its own name: a finished file holds one `dexforce` record (the final one).
+            self._out.add_metadata(PARTIAL_METADATA_NAME, metadata_record(meta, self.joint_names))
             if scene_xml is not None:
                 self._out.add_attachment(tp.SCENE_ATTACHMENT, "application/xml", scene_xml.encode())
+            for name, data in assets.items():
+                self._out.add_attachment(name, media_type(name), data)
         except OSError as exc:  # nothing worth keeping was written yet
             _close_quietly(self._file)
             self.partial_path.unlink(missing_ok=True)
@@ -109,6 +128,7 @@ class RecordingWriter:
     def write(self, frame: Frame) -> None:
         """Append one frame (t strictly increasing, >= 0). Raises ConfigError on bad input."""
         self._check_open()
+        first = self._layout is None
         if self._layout is None:
             self._layout = FrameLayout.of_frame(frame, self.meta.fingers, self.joint_names)
         row = self._layout.row(frame)
@@ -123,6 +143,8 @@ class RecordingWriter:
         if image is not None:
             messages.append((tp.CAMERA, image_message(t, image, self._image_format)))
         try:
+            if first:
+                self._add_scene_models(t_ns)
             for topic, data in messages:
                 self._out.add(topic, t_ns, data)
             self._out.maybe_flush()
@@ -132,6 +154,16 @@ class RecordingWriter:
             self._image_t.append(t_ns / 1e9)
         self._rows.append(row)
         self._last_t = t
+
+    def _add_scene_models(self, t_ns: int) -> None:
+        """/scene/models, once, at the first frame: the frames /tf will carry are known."""
+        if self._scene_model is None or self._layout is None:
+            return
+        frames = {n: n for n in self._layout.links}
+        frames |= {n: tp.OBJECT_FRAME_PREFIX + n for n in self._layout.objects}
+        message = scene_models_message(self._scene_model, frames, t_ns)
+        if message is not None:
+            self._out.add(tp.SCENE_MODELS, t_ns, message)
 
     def add_event(
         self, t0: float, t1: float, label: str, notes: str = "", kind: str = "annotation"
@@ -259,6 +291,25 @@ def _check_args(
             f"allowed: [{MIN_CHUNK_SIZE}, {MAX_CHUNK_SIZE}] bytes"
         )
     return names
+
+
+def _check_scene(
+    scene_xml: str | None, scene_assets: Mapping[str, bytes] | None
+) -> tuple[dict[str, bytes], mujoco.MjModel | None]:
+    """(checked assets, compiled scene for /scene/models). With assets, the scene must
+    compile from them alone; without, a scene that does not compile gets no models."""
+    if scene_assets is not None and scene_xml is None:
+        raise ConfigError("scene_assets were given without scene_xml")
+    if scene_xml is None:
+        return {}, None
+    assets = {} if scene_assets is None else check_assets(scene_assets)
+    try:
+        return assets, compile_scene(scene_xml, assets)
+    except RecordingError as exc:
+        if scene_assets is not None:
+            raise ConfigError(f"scene_xml with scene_assets: {exc}") from None
+        log.warning("%s; the recording gets no /scene/models (pass scene_assets)", exc)
+        return assets, None
 
 
 def _check_image(image: object) -> np.ndarray:

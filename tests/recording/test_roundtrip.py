@@ -9,7 +9,7 @@ import pytest
 from mcap.reader import make_reader
 from rec_helpers import JOINTS, SCENE_XML, demo_recording, make_frames, make_meta, write
 
-from dexforce_core.errors import ConfigError
+from dexforce_core.errors import ConfigError, RecordingError
 from dexforce_core.recording import Frame, RecordingReader, RecordingWriter
 
 
@@ -134,15 +134,33 @@ def test_mcap_level_contract(tmp_path):
         reader = make_reader(f)
         summary = reader.get_summary()
         topics = ["/hand/fingertips", "/hand/joints", "/hand/targets", "/objects", "/tf", "/scene"]
-        assert {c.topic for c in summary.channels.values()} == {*topics, "/camera/wrist"}
+        assert {c.topic for c in summary.channels.values()} == {
+            *topics,
+            "/scene/models",
+            "/camera/wrist",
+        }
         assert all(c.message_encoding == "json" for c in summary.channels.values())
         assert all(s.encoding == "jsonschema" for s in summary.schemas.values())
         assert {ci.compression for ci in summary.chunk_indexes} == {"zstd"}
         for _, _, message in reader.iter_messages(topics=["/hand/fingertips"]):
             t = json.loads(message.data)["t"]
             assert message.log_time == message.publish_time == round(t * 1e9)
-        [record] = [m for m in reader.iter_metadata() if m.name == "dexforce"][-1:]
+        [record] = [m for m in reader.iter_metadata() if m.name == "dexforce"]
         assert all(isinstance(v, str) for v in record.metadata.values())
         assert json.loads(record.metadata["joint_names"]) == list(JOINTS)
         assert record.metadata["stage"] == "replay" and json.loads(record.metadata["k_f"]) == 0.0045
         assert [a.name for a in reader.iter_attachments()][0] == "scene.xml"
+
+
+def test_images_at_picks_what_image_at_picks_in_one_pass(tmp_path):
+    recording = demo_recording(tmp_path)  # an image every 3rd frame
+    with RecordingReader(recording) as rec:
+        t = np.concatenate([rec.times, [-1.0, 99.0]])
+        images, image_t = rec.images_at(t)
+        assert images.shape == (len(t), 24, 32, 3) and images.dtype == np.uint8
+        for k in range(len(t)):
+            np.testing.assert_array_equal(images[k], rec.image_at(t[k]))
+        assert np.abs(image_t[:-2] - rec.times).max() <= 2 / 30 + 1e-9  # frames 58, 59: 57
+    no_images = write(tmp_path / "b.mcap", make_frames(3))
+    with RecordingReader(no_images) as rec, pytest.raises(RecordingError, match="no wrist images"):
+        rec.images_at([0.0])
