@@ -19,6 +19,7 @@ from dexforce_core.errors import DexForceError
 COMMAND_MODULES = (
     "dexforce_core.commands.pipeline",
     "dexforce_core.commands.learn",
+    "dexforce_core.commands.ros2",
     "dexforce_core.commands.bench",
 )
 

@@ -122,20 +122,27 @@ class RecordingWriter:
         event = Annotation(t0, t1, label, notes, kind)
         self._out.add(tp.EVENTS, event.log_time_ns, event.to_message())
 
-    def finish(self, success: OutcomeLabel | None = None, reason: str | None = None) -> Path:
-        """Label the outcome (if given), close, fsync and rename to `path`; returns `path`.
+    def finish(
+        self,
+        success: OutcomeLabel | None = None,
+        reason: str | None = None,
+        extra: dict | None = None,
+    ) -> Path:
+        """Label the outcome (if given), add `extra` to the metadata's extras (what is
+        only known at the end), close, fsync and rename to `path`; returns `path`.
 
         Raises:
-            ConfigError: invalid label, or no frame was written (use `abort`).
+            ConfigError: invalid label or extras, or no frame was written (use `abort`).
         """
         self._check_open()
         if self._layout is None or self.n_frames == 0:
             raise ConfigError(f"{self.path}: no frame written; call abort() to discard")
-        if success is not None or reason is not None:
+        if success is not None or reason is not None or extra:
             self.meta = replace(
                 self.meta,
                 success=self.meta.success if success is None else success,
                 outcome_reason=self.meta.outcome_reason if reason is None else reason,
+                extra={**self.meta.extra, **(extra or {})},
             )
         arrays = self._layout.split_poses(self._rows.arrays())
         if self._image_t:

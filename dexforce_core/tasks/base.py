@@ -85,6 +85,21 @@ class Task(abc.ABC):
     object_names: tuple[str, ...] = ()
     """Free bodies whose poses are recorded on /objects."""
 
+    def init_from_pose(self, pos_w: np.ndarray, quat_w: np.ndarray, variant: str) -> dict:
+        """The initial configuration (as `sample` returns it) that starts the task's object
+        (`object_names[0]`) at position `pos_w` (3,) m and orientation `quat_w` (4,) wxyz,
+        world: what a real demo imported for this task declares. Planar objects take x, y
+        and the yaw about +z. ConfigError for tasks whose configuration a pose cannot
+        give."""
+        raise ConfigError(
+            f"task {self.info.name} cannot take its initial configuration from an object "
+            f"pose; give it as the map's object.init (keys: {', '.join(self.init_keys(variant))})"
+        )
+
+    def init_keys(self, variant: str) -> tuple[str, ...]:
+        """The keys of this task's initial configurations."""
+        return tuple(self.sample(np.random.default_rng(0), variant))
+
     def episode_s(self, init: dict) -> float:
         """How long an episode from `init` lasts, s: the scripted demo's length (replays
         follow the recording; rollouts get a margin on top). `info.duration_s` unless a

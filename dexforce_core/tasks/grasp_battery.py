@@ -17,7 +17,14 @@ import mujoco
 import numpy as np
 
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
-from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, set_free_pose, touching_fingers, yaw_quat
+from dexforce_core.tasks.kit import (
+    STIFF,
+    TIP_RADIUS,
+    set_free_pose,
+    touching_fingers,
+    yaw_of_quat,
+    yaw_quat,
+)
 from dexforce_core.tasks.registry import register
 from dexforce_core.transforms import mat_from_quat
 
@@ -91,6 +98,9 @@ class GraspBattery(Task):
             "battery_xy": [float(rng.uniform(0.0, 0.015)), float(rng.uniform(0.04, 0.06))],
             "yaw": float(rng.uniform(-0.15, 0.15)),
         }
+
+    def init_from_pose(self, pos_w: np.ndarray, quat_w: np.ndarray, variant: str) -> dict:
+        return {"battery_xy": [float(pos_w[0]), float(pos_w[1])], "yaw": yaw_of_quat(quat_w)}
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["battery_xy"]

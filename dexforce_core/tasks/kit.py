@@ -56,6 +56,12 @@ def yaw_quat(yaw_rad: float) -> np.ndarray:
     return np.array([np.cos(half), 0.0, 0.0, np.sin(half)])
 
 
+def yaw_of_quat(quat: ArrayLike) -> float:
+    """Rotation about the world's +z (rad) of a wxyz quaternion (its heading)."""
+    w, x, y, z = np.asarray(quat, dtype=np.float64)
+    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
 def yaw_quat_deg(yaw_deg: float) -> np.ndarray:
     """wxyz quaternion of a rotation by `yaw_deg` degrees about the world's +z."""
     return quat_axis_angle(np.array([0.0, 0.0, 1.0]), np.radians(yaw_deg))

@@ -36,6 +36,7 @@ from dexforce_core.tasks.kit import (
     joint_value,
     set_free_pose,
     set_joint,
+    yaw_of_quat,
     yaw_quat,
 )
 from dexforce_core.tasks.registry import register
@@ -191,6 +192,9 @@ class OpenAirpods(Task):
             ],
             "yaw": float(rng.uniform(-0.1, 0.1)),
         }
+
+    def init_from_pose(self, pos_w: np.ndarray, quat_w: np.ndarray, variant: str) -> dict:
+        return {"case_xy": [float(pos_w[0]), float(pos_w[1])], "yaw": yaw_of_quat(quat_w)}
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["case_xy"]

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from dexforce_core.tasks.base import Outcome, Task, TaskInfo, Waypoint
-from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, set_free_pose, yaw_quat_deg
+from dexforce_core.tasks.kit import STIFF, TIP_RADIUS, set_free_pose, yaw_of_quat, yaw_quat_deg
 from dexforce_core.tasks.registry import register
 from dexforce_core.tasks.rolling import roll_waypoints
 from dexforce_core.transforms import mat_from_quat
@@ -95,6 +95,12 @@ class ReorientSmiley(Task):
         y = float(rng.uniform(0.045, 0.055))
         yaw = float(rng.uniform(-8.0, 8.0))
         return {"block_xy": [x, y], "yaw_deg": yaw}
+
+    def init_from_pose(self, pos_w: np.ndarray, quat_w: np.ndarray, variant: str) -> dict:
+        return {
+            "block_xy": [float(pos_w[0]), float(pos_w[1])],
+            "yaw_deg": float(np.degrees(yaw_of_quat(quat_w))),
+        }
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["block_xy"]

@@ -65,6 +65,10 @@ class SlideCube(Task):
         y = float(rng.uniform(0.04, 0.06))
         return {"cube_xy": [x, y], "goal_x": x - SLIDE}
 
+    def init_from_pose(self, pos_w: np.ndarray, quat_w: np.ndarray, variant: str) -> dict:
+        x, y = float(pos_w[0]), float(pos_w[1])
+        return {"cube_xy": [x, y], "goal_x": x - SLIDE}
+
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["cube_xy"]
         set_free_pose(model, data, "cube", [x, y, HALF_H])

@@ -1,0 +1,12 @@
+"""Formats of other tools, one module per format, speaking only in recordings and arrays.
+
+ROS 2: `ros2_map` (how a bag maps onto the studio's hand; the `wonik_ros2` and
+`simlab_v4` presets), `ros2_import` (a ROS 2 MCAP or rosbag2 folder -> a recording) and
+`ros2_targets` (a recording's x_f -> ROS 2 PointStamped MCAP or CSV for the real robot).
+The ROS 2 libraries (`rosbags`, `mcap-ros2-support`) are the optional extra `ros2`,
+imported only when a bag is read or written.
+"""
+
+from dexforce_core.interop.ros2_map import PRESETS, Ros2Map, load_map
+
+__all__ = ["PRESETS", "Ros2Map", "load_map"]
