@@ -146,7 +146,8 @@ class ImportRun:
 
     def __init__(self, bag: Bag, plan: Plan, start: Start, fk: HandFK, image_size: int | None):
         self.bag, self.plan, self.fk, self.image_size = bag, plan, fk, image_size
-        self.t0, self.bias, self.tf = start.t0_ns, start.bias, start.tf
+        self.t0, self.bias = start.t0_ns, start.bias
+        self.tf = start.tf.static_copy()  # timed edges are read again, near each check
         joints = JointIndex(plan.rmap.joint_states, plan.joint_names)
         self.joint = Stream(
             plan.rmap.joint_states,

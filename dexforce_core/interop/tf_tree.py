@@ -58,6 +58,14 @@ class TfTree:
         elif not edge.samples or t_ns > edge.samples[-1][0]:
             edge.samples.append((t_ns, np.asarray(pos, dtype=np.float64), q))
 
+    def static_copy(self) -> TfTree:
+        """A tree with this one's static edges only."""
+        out = TfTree()
+        for child, edge in self._edges.items():
+            if edge.static is not None:
+                out._edges[child] = _Edge(edge.parent, edge.static)
+        return out
+
     def __contains__(self, frame: str) -> bool:
         name = frame_name(frame)
         return name in self._edges or any(e.parent == name for e in self._edges.values())

@@ -6,7 +6,7 @@ from dexforce_core.pipeline.episodes import (
     kinesthetic_demo,
     replay_targets,
 )
-from dexforce_core.pipeline.files import Demo, load_demo, write_episode
+from dexforce_core.pipeline.files import Demo, check_replayable, load_demo, write_episode
 from dexforce_core.pipeline.stages import collect, replay, sweep
 from dexforce_core.pipeline.sweep import K_F_CAP, K_F_STEP, sweep_arrays
 
@@ -15,6 +15,7 @@ __all__ = [
     "K_F_STEP",
     "Demo",
     "Episode",
+    "check_replayable",
     "FrameCollector",
     "collect",
     "kinesthetic_demo",

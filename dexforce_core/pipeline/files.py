@@ -9,11 +9,12 @@ import numpy as np
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.hand import JOINT_NAMES
+from dexforce_core.interop.ros2_scene import SOURCE as IMPORTED_SOURCE
 from dexforce_core.kinds import Stage
 from dexforce_core.pipeline.episodes import Episode
 from dexforce_core.recording import RecordingMeta, RecordingReader, RecordingWriter
 from dexforce_core.recording.paths import recording_id_from_path
-from dexforce_core.tasks import TaskEnv
+from dexforce_core.tasks import TaskEnv, task_names
 
 
 def write_episode(
@@ -63,14 +64,26 @@ class Demo:
         return self.arrays["f"]
 
 
+def check_replayable(meta: RecordingMeta, name: str) -> dict:
+    """The initial configuration of a recording that can be replayed in simulation, or a
+    ConfigError that says why it cannot and what to do."""
+    init = meta.extra.get("init")
+    if isinstance(init, dict):
+        return init
+    if meta.extra.get("source") == IMPORTED_SOURCE:
+        raise ConfigError(
+            f"{name} was imported from ROS 2 without --task, so it has no simulation scene "
+            "to replay in. Import the bag again with --task NAME (the sim task it shows: "
+            f"{', '.join(task_names())}) to replay it in Stage 2; its x_f can go to the "
+            "real robot as it is (`dexforce targets`)"
+        )
+    raise ConfigError(f"{name} has no initial configuration (meta extra 'init'); cannot replay it")
+
+
 def load_demo(path: Path | str) -> Demo:
     """Read a recording that can be replayed; ConfigError when it has no initial
-    configuration, RecordingError when it cannot be read."""
+    configuration (`check_replayable`), RecordingError when it cannot be read."""
     with RecordingReader(path) as reader:
-        init = reader.meta.extra.get("init")
-        if not isinstance(init, dict):
-            raise ConfigError(
-                f"{path} has no initial configuration (meta extra 'init'); cannot replay it"
-            )
+        init = check_replayable(reader.meta, str(path))
         variant = str(reader.meta.extra.get("variant", "default"))
         return Demo(recording_id_from_path(path), reader.meta, init, variant, reader.arrays())
