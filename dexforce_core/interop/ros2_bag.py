@@ -162,6 +162,7 @@ class McapBag(Bag):
     def __init__(self, path: Path) -> None:
         super().__init__(path)
         self._mcap = require("mcap.stream_reader")
+        self._end_of_file = require("mcap.exceptions").EndOfFile
         self._factory = require("mcap_ros2.decoder").DecoderFactory()
         self._size = max(path.stat().st_size, 1)
         self._file: BinaryIO | None = None
@@ -225,7 +226,11 @@ class McapBag(Bag):
                     by_id[record.id] = record.topic
                     self._channels.setdefault(record.topic, (record, schemas.get(record.schema_id)))
         except Exception as exc:  # corrupt input raises many types; we stop and say where
-            self.damage = f"read stopped at byte {self._tell()}: {type(exc).__name__}: {exc}"
+            if isinstance(exc, self._end_of_file):
+                why = "the file ends inside a record (truncated)"
+            else:
+                why = f"{type(exc).__name__}: {exc}"
+            self.damage = f"read stopped at byte {self._tell()}: {why}"
             log.warning("%s: %s", self.path, self.damage)
 
     def _tell(self) -> int:

@@ -7,7 +7,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from ros2_bagmaker import BagSpec, Truth, simulate, write_bag
+from ros2_bagmaker import BagSpec, Truth, mcap_file, simulate, write_bag
+
+from dexforce_core.interop.ros2_import import import_bag
 
 
 @pytest.fixture(scope="session")
@@ -28,6 +30,19 @@ def make_bag(truth: Truth, tmp_path_factory) -> Callable[..., Path]:
         return made[name]
 
     return make
+
+
+@pytest.fixture(scope="session")
+def short_mcap(make_bag) -> Path:
+    """A 1.5 s bag (Wonik names, no camera) as an MCAP file."""
+    return mcap_file(make_bag("short", duration_s=1.5, image_topic=None))
+
+
+@pytest.fixture(scope="session")
+def studio_recording(short_mcap: Path, tmp_path_factory) -> Path:
+    """A recording imported from `short_mcap` (preset wonik_ros2, no task)."""
+    out = tmp_path_factory.mktemp("imported")
+    return Path(import_bag(short_mcap, out, preset="wonik_ros2")["recording"])
 
 
 @pytest.fixture

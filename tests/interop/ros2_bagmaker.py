@@ -325,7 +325,9 @@ def _drop_and_break(msgs: list, spec: BagSpec) -> list:
     """Drop one message of /joint_states, the first wrench topic and the camera; make
     `spec.backwards`'s `backwards_at`-th stamp go back by 1 ms."""
     seen: dict[str, int] = {}
-    victims = {spec.joint_topic: 137, next(iter(spec.wrench.values())): 1001}
+    victims = {spec.joint_topic: 137}
+    if spec.wrench:
+        victims[next(iter(spec.wrench.values()))] = 1001
     if spec.image_topic:
         victims[spec.image_topic] = 50
     out = []
