@@ -15,7 +15,7 @@ from starlette.concurrency import run_in_threadpool
 
 from dexforce_core.recording.meta import software_version
 from server.errors import install_error_handlers
-from server.routes import health, live, recordings, tasks
+from server.routes import health, imports, live, recordings, tasks
 from server.routes.jobs import jobs_router
 from server.security import SecurityMiddleware
 from server.services import Services, build_services
@@ -48,7 +48,8 @@ def create_app(
     app = FastAPI(
         title="DexForce Studio API",
         version=software_version(),
-        description="Recordings, jobs (collect, replay, sweep, train, evaluate), live session.",
+        description="Recordings, jobs (collect, replay, sweep, train, evaluate, import), "
+        "live session.",
         lifespan=lifespan,
     )
     app.state.services = services
@@ -58,6 +59,7 @@ def create_app(
         health.router,
         tasks.router,
         recordings.router,
+        imports.router,
         jobs_router(services.jobs.kinds),
         live.router,
     ):

@@ -16,6 +16,12 @@ store lists them):
            out_dir = policies/<run>
 - evaluate `dexforce_core.learn.runs:evaluate(checkpoint, out_dir, n, variant, seed)`:
            checkpoint = the run folder policies/<run>, out_dir = the data dir
+- import   `dexforce_core.interop.ros2_import:import_bag(source, out_dir, map, preset, task,
+           stage, variant, source_id, source_name, delete_source=True)`: source = a bag
+           staged by `server.imports` (POST /api/recordings/import), deleted afterwards
+
+A replay or sweep of a recording that cannot be replayed in simulation (a ROS 2 import
+without a task) is refused when submitted, with the reason and what to do.
 """
 
 from __future__ import annotations
@@ -25,15 +31,17 @@ import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
+from dexforce_core.interop.ros2_map import PresetName, load_map
 from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
-from server.paths import NAME_PATTERN, existing_recording, policy_dir
+from dexforce_core.recording import read_meta
+from server.paths import NAME_PATTERN, existing_recording, policy_dir, staged_import
 
 log = logging.getLogger(__name__)
 
@@ -150,6 +158,28 @@ class EvaluateParams(_Params):
     seed: Seed = Field(10_000, description="first initial-configuration seed (demos use 0..N)")
 
 
+class ImportParams(_Params):
+    """Import a ROS 2 bag staged by POST /api/recordings/import as a recording (see
+    `dexforce import`): a map (JSON object) and/or a preset, and for a sim task its name."""
+
+    upload: Name
+    filename: str | None = Field(None, max_length=255, description="the uploaded file's name")
+    map: dict[str, Any] | None = Field(None, description="the ROS 2 map (README: ROS 2)")
+    preset: PresetName | None = None
+    task: TaskName | None = Field(None, description="the sim task the demo shows")
+    variant: Name = "default"
+    stage: Literal["kinesthetic", "replay"] = "kinesthetic"
+    source_id: Name | None = Field(None, description="replay: the demo whose targets ran")
+
+    @model_validator(mode="after")
+    def _map_or_preset(self) -> ImportParams:
+        if self.map is None and self.preset is None:
+            raise ValueError("give a map or a preset")
+        if self.task is not None and self.variant not in known_tasks().get(self.task, ()):
+            raise ValueError(f"unknown variant {self.variant!r} of {self.task}")
+        return self
+
+
 @dataclass(frozen=True)
 class JobContext:
     """What `prepare` may consult: the data dir and a lister of stored recordings."""
@@ -208,9 +238,17 @@ def _collect(p: CollectParams, ctx: JobContext) -> dict[str, Any]:
     return {"task": p.task, "n": p.n, "seed": p.seed, "out_dir": ctx.data_dir, "variant": p.variant}
 
 
+def _replayable(data_dir: Path, ref: RecordingRef) -> Path:
+    from dexforce_core.pipeline.files import check_replayable  # the sim stack, once needed
+
+    path = _recording(data_dir, ref)
+    check_replayable(read_meta(path), f"{ref.task}/{ref.id}")
+    return path
+
+
 def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
     return {
-        "recording": _recording(ctx.data_dir, p.recording),
+        "recording": _replayable(ctx.data_dir, p.recording),
         "out_dir": ctx.data_dir,
         "k_f": p.k_f,
         "targets": p.targets,
@@ -219,7 +257,7 @@ def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
 
 
 def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
-    return {"recording": _recording(ctx.data_dir, p.recording), "workers": p.workers}
+    return {"recording": _replayable(ctx.data_dir, p.recording), "workers": p.workers}
 
 
 def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
@@ -256,8 +294,27 @@ def _evaluate(p: EvaluateParams, ctx: JobContext) -> dict[str, Any]:
     }
 
 
+def _import(p: ImportParams, ctx: JobContext) -> dict[str, Any]:
+    load_map(p.map, p.preset)  # a bad map is a 422 now, not a failed job later
+    source = staged_import(ctx.data_dir, p.upload)
+    if not source.is_file():
+        raise ConfigError(f"no staged upload {p.upload!r}; upload the bag again")
+    return {
+        "source": source,
+        "out_dir": ctx.data_dir,
+        "map": p.map,
+        "preset": p.preset,
+        "task": p.task,
+        "stage": p.stage,
+        "variant": p.variant,
+        "source_id": p.source_id,
+        "source_name": p.filename,
+        "delete_source": True,
+    }
+
+
 def default_kinds() -> JobKinds:
-    """The built-in kinds: collect, replay, sweep, train, evaluate."""
+    """The built-in kinds: collect, replay, sweep, train, evaluate, import."""
     return JobKinds(
         (
             JobKind(
@@ -286,6 +343,13 @@ def default_kinds() -> JobKinds:
                 "dexforce_core.learn.runs:evaluate",
                 _evaluate,
                 "rollouts",
+            ),
+            JobKind(
+                "import",
+                ImportParams,
+                "dexforce_core.interop.ros2_import:import_bag",
+                _import,
+                "ROS 2 bag -> recording",
             ),
         )
     )

@@ -19,6 +19,8 @@ NAME_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
 _NAME_RE = re.compile(NAME_PATTERN)
 POLICIES_DIR = "policies"
 TMP_DIR = ".tmp"
+IMPORTS_DIR = "imports"
+"""Under TMP_DIR: uploaded ROS 2 bags waiting for their import job (`server.imports`)."""
 
 
 def check_name(kind: str, value: object, error: type[Exception] = ConfigError) -> str:
@@ -62,6 +64,12 @@ def policy_dir(data_dir: Path, run: str) -> Path:
     """`<data_dir>/policies/<run>`, validated and confined (it may not exist)."""
     check_name("policy run", run, NotFoundError)
     return confine(data_dir, data_dir / POLICIES_DIR / run)
+
+
+def staged_import(data_dir: Path, name: str) -> Path:
+    """`<data_dir>/.tmp/imports/<name>.mcap`, validated and confined (it may not exist)."""
+    check_name("upload", name)
+    return confine(data_dir, data_dir / TMP_DIR / IMPORTS_DIR / f"{name}.mcap")
 
 
 def relative(data_dir: Path, path: Path | str) -> str | None:

@@ -2,9 +2,10 @@
 
 Two encodings: a raw body (any content type but multipart, e.g.
 `application/octet-stream`) is the file itself; `multipart/form-data` carries it in the
-part named `file` (other parts are ignored). Multipart is parsed incrementally with
-python-multipart, so no copy of the upload is ever held in memory or spooled outside
-the data dir.
+part named `file`, and small text parts named in `fields` (at most `MAX_FIELD_BYTES`
+each, e.g. an import's `map`) are kept in `BodyDecoder.fields`; other parts are ignored.
+Multipart is parsed incrementally with python-multipart, so no copy of the upload is
+ever held in memory or spooled outside the data dir.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 from dexforce_core.errors import ConfigError
 
 FILE_FIELD = b"file"
+MAX_FIELD_BYTES = 64 * 1024
 
 
 @dataclass
@@ -28,15 +30,21 @@ class _Part:
     header_value: bytes = b""
     headers: dict[bytes, bytes] = field(default_factory=dict)
     active: bool = False
+    field_name: str | None = None
 
 
 class BodyDecoder:
     """Feeds body chunks of one request into `out`; see the module docstring."""
 
-    def __init__(self, content_type: str | None, out: BinaryIO) -> None:
+    def __init__(
+        self, content_type: str | None, out: BinaryIO, fields: tuple[str, ...] = ()
+    ) -> None:
         self.out = out
         self.filename: str | None = None
         self.bytes_written = 0
+        self.fields: dict[str, str] = {}
+        self._wanted = fields
+        self._field_data: dict[str, bytearray] = {}
         mime, options = parse_options_header(content_type or "application/octet-stream")
         self._parser: MultipartParser | None = None
         if mime == b"multipart/form-data":
@@ -64,6 +72,11 @@ class BodyDecoder:
                 raise ConfigError(f"malformed multipart body: {exc}") from None
         if not self._found:
             raise ConfigError("multipart upload has no part named 'file'")
+        for name, data in self._field_data.items():
+            try:
+                self.fields[name] = data.decode("utf-8")
+            except UnicodeDecodeError:
+                raise ConfigError(f"multipart part {name!r} is not UTF-8 text") from None
 
     def _write(self, data: bytes) -> None:
         self.out.write(data)
@@ -87,18 +100,30 @@ class BodyDecoder:
 
         def on_headers_finished() -> None:
             _, opts = parse_options_header(part.headers.get(b"content-disposition", b""))
-            part.active = not self._found and opts.get(b"name") == FILE_FIELD
+            name = opts.get(b"name", b"").decode("utf-8", "replace")
+            part.active = not self._found and name == FILE_FIELD.decode()
+            part.field_name = name if name in self._wanted else None
+            if part.field_name is not None:
+                self._field_data[name] = bytearray()
             if part.active:
                 self._found = True
-                name = opts.get(b"filename")
-                self.filename = name.decode("utf-8", "replace") if name else None
+                filename = opts.get(b"filename")
+                self.filename = filename.decode("utf-8", "replace") if filename else None
 
         def on_part_data(data: bytes, start: int, end: int) -> None:
             if part.active:
                 self._write(data[start:end])
+            elif part.field_name is not None:
+                buf = self._field_data[part.field_name]
+                buf += data[start:end]
+                if len(buf) > MAX_FIELD_BYTES:
+                    raise ConfigError(
+                        f"multipart part {part.field_name!r} exceeds {MAX_FIELD_BYTES} bytes"
+                    )
 
         def on_part_end() -> None:
             part.active = False
+            part.field_name = None
 
         callbacks = {
             "on_part_begin": on_part_begin,

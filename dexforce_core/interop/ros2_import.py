@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import shutil
 from collections import deque
 from collections.abc import Callable
@@ -39,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from dexforce_core.constants import FRAME_HZ
-from dexforce_core.errors import ConfigError, RecordingError
+from dexforce_core.errors import RecordingError
 from dexforce_core.hand import JOINT_NAMES, in_contact
 from dexforce_core.interop.hand_fk import HandFK
 from dexforce_core.interop.ros2_bag import Bag, open_bag, sha256_of, stamp_ns
@@ -53,6 +52,7 @@ from dexforce_core.interop.ros2_messages import (
 from dexforce_core.interop.ros2_plan import Plan, Start, add_tf, is_static, make_plan, prime
 from dexforce_core.interop.ros2_scene import Scene
 from dexforce_core.interop.ros2_streams import ImageQueue, Stream
+from dexforce_core.interop.ros2_tfcheck import CHECK_EVERY, TfCheck
 from dexforce_core.kinds import Stage
 from dexforce_core.recording import Frame, RecordingWriter
 from dexforce_core.recording.paths import new_recording_file, recording_id_from_path
@@ -61,10 +61,6 @@ from dexforce_core.validate import choice
 log = logging.getLogger(__name__)
 
 IMPORT_STAGES: tuple[Stage, ...] = ("kinesthetic", "replay")
-CHECK_EVERY = 15
-"""Frames between /tf cross-checks (2 Hz)."""
-TF_TOL_NS = 20_000_000
-TF_WARN_MM = 5.0
 LAG_NS = 500_000_000
 """How far one topic may run ahead of another (transport delays) before a silent topic
 counts as stopped, and how long a frame waits for its image."""
@@ -81,12 +77,13 @@ def import_bag(
     source: Path | str,
     out_dir: Path | str,
     *,
-    map: dict | str | Path | None = None,  # noqa: A002 - the CLI's and REST's word
+    map: dict | Path | None = None,  # noqa: A002 - the CLI's and REST's word
     preset: str | None = None,
     task: str | None = None,
     stage: Stage = "kinesthetic",
     variant: str = "default",
     source_id: str | None = None,
+    source_name: str | None = None,
     delete_source: bool = False,
     progress: Progress | None = None,
 ) -> dict:
@@ -95,11 +92,12 @@ def import_bag(
     Args:
         source: the bag. `delete_source` removes it afterwards, however the import ends
             (the server's uploads).
-        map / preset: a map (dict, JSON text or file) and/or a preset name (`ros2_map`).
+        map / preset: a map (dict or JSON file) and/or a preset name (`ros2_map`).
         task: the sim task the demo shows (its scene, fingers and initial configuration,
             so it can be replayed in simulation); None: a hand-only scene in `<out_dir>/ros2/`.
         stage: "kinesthetic" (Stage 1) or "replay" (a real Stage-2 bag, with targets).
         source_id: for a replay, the id of the demo whose targets the robot replayed.
+        source_name: the file name the metadata records (default: the source's).
 
     Returns:
         JSON-able summary: recording path, id, frames, duration, fingers, images,
@@ -122,7 +120,7 @@ def import_bag(
             fk = HandFK(scene.model, plan.names)
             init = scene.init(rmap, start, fk)
             progress(0.02, "hashing the bag")
-            file = {"file": Path(source).name, "sha256": sha256_of(source)}
+            file = {"file": source_name or Path(source).name, "sha256": sha256_of(source)}
             meta = scene.meta(plan, init, source_id, file)
             run = ImportRun(bag, plan, start, fk, scene.image_size(rmap))
             path = run.write(out_dir, scene, meta, progress)
@@ -373,87 +371,3 @@ def _skip_warning(skipped: tuple[str, ...]) -> list[str]:
 def _rmdir_if_empty(folder: Path) -> None:
     with contextlib.suppress(OSError):  # not empty, or already gone
         folder.rmdir()
-
-
-class TfCheck:
-    """The /tf cross-check: fingertip frames in the palm frame vs forward kinematics."""
-
-    def __init__(self, plan: Plan, tf: Any, R_palm: np.ndarray, p_palm: np.ndarray) -> None:
-        self.tf, self.palm = tf, plan.rmap.palm_frame
-        self.R_palm, self.p_palm = R_palm, p_palm
-        self.fingers = [(i, f) for i, f in enumerate(plan.fingers) if f.tf_frame]
-        self.dynamic = bool(self.fingers) and any(not is_static(t) for t in plan.tf_topics)
-        self.queued: deque[tuple[int, dict[str, np.ndarray]]] = deque()
-        self.errors: dict[str, list[float]] = {f.name: [] for _, f in self.fingers}
-        self.missing: dict[str, int] = {f.name: 0 for _, f in self.fingers}
-        self.newest = 0
-
-    def wants(self, raw: bytes, t0: int) -> bool:
-        """Whether a /tf message is near a check time (only those are decoded)."""
-        if not self.dynamic or len(raw) < 16 or raw[4:8] == b"\0\0\0\0":
-            return False
-        t = stamp_ns(raw, 4)
-        period = CHECK_EVERY * 1e9 / FRAME_HZ
-        nearest = t0 + round(round((t - t0) / period) * period)
-        return abs(t - nearest) <= TF_TOL_NS
-
-    def saw(self, raw: bytes) -> None:
-        if len(raw) >= 16 and raw[4:8] != b"\0\0\0\0":
-            self.newest = max(self.newest, stamp_ns(raw, 4))
-
-    def queue(self, T: int, R_d: np.ndarray, p_d: np.ndarray) -> None:
-        if not self.fingers:
-            return
-        points = {
-            f.name: self.R_palm.T @ (p_d[i] + R_d[i] @ f.tf_point - self.p_palm)
-            for i, f in self.fingers
-        }
-        self.queued.append((T, points))
-
-    def evaluate(self, clock: int, final: bool) -> None:
-        while self.queued:
-            T, points = self.queued[0]
-            if not final and self.dynamic and self.newest < T and clock < T + LAG_NS:
-                return
-            self.queued.popleft()
-            for name, p_fk in points.items():
-                frame = next(f.tf_frame for _, f in self.fingers if f.name == name)
-                found = self.tf.lookup(self.palm, frame, T, TF_TOL_NS)
-                if found is None:
-                    self.missing[name] += 1
-                else:
-                    self.errors[name].append(float(np.linalg.norm(found[1] - p_fk)))
-
-    def summary(self) -> dict[str, Any]:
-        """Per finger: max and RMS disagreement (mm) over n checks, or why there is none."""
-        out: dict[str, Any] = {}
-        for name, errs in self.errors.items():
-            if errs:
-                e = np.array(errs) * 1000
-                out[name] = {
-                    "max_mm": round(float(e.max()), 4),
-                    "rms_mm": round(float(math.sqrt(np.mean(e**2))), 4),
-                    "n": len(errs),
-                }
-            else:
-                out[name] = {"n": 0, "missing": self.missing[name]}
-        return out
-
-    def warnings(self) -> list[str]:
-        out = []
-        for name, s in self.summary().items():
-            if s.get("max_mm", 0.0) > TF_WARN_MM:
-                out.append(
-                    f"{name}: the fingertip in /tf is up to {s['max_mm']:.1f} mm from forward "
-                    "kinematics: check the map's joints for that finger (a wrong mapping "
-                    "shows up as centimetres)"
-                )
-        return out
-
-
-def check_import_args(stage: str, map_data: dict | None, preset: str | None) -> None:
-    """Validate what a request asks for before a job is queued (ConfigError)."""
-    choice("stage", stage, IMPORT_STAGES)
-    if map_data is None and preset is None:
-        raise ConfigError("give a map or a preset for the import")
-    load_map(map_data, preset)

@@ -189,13 +189,21 @@ class Ros2Map(_Model):
         return {studio: bag for bag, studio in self.joints.items()}
 
 
-def load_map(data: dict | str | Path | None = None, preset: str | None = None) -> Ros2Map:
-    """A validated map from `data` (a dict, JSON text or a JSON file) and/or a preset.
+def load_map(data: dict | Path | None = None, preset: str | None = None) -> Ros2Map:
+    """A validated map from `data` (a dict, or the path of a JSON file) and/or a preset.
 
     `data` may name a preset itself (`"preset"`); `preset` and `data["preset"]` must
     agree. Raises ConfigError naming every invalid field (as `fingers.ff.wrench: ...`).
     """
-    override = _as_dict(data) if data is not None else {}
+    if data is None:
+        override: dict = {}
+    elif isinstance(data, dict):
+        override = data
+    else:
+        try:
+            override = map_from_json(Path(data).read_text())
+        except OSError as exc:
+            raise ConfigError(f"cannot read the map file {data}: {exc}") from None
     name = override.get("preset", preset)
     if preset is not None and name != preset:
         raise ConfigError(f"the map names preset {name!r} but {preset!r} was asked for")
@@ -213,15 +221,8 @@ def load_map(data: dict | str | Path | None = None, preset: str | None = None) -
         raise ConfigError(f"invalid ROS 2 map: {_errors(exc)}") from None
 
 
-def _as_dict(data: dict | str | Path) -> dict:
-    if isinstance(data, dict):
-        return data
-    text = str(data)
-    if isinstance(data, Path) or not text.lstrip().startswith("{"):
-        try:
-            text = Path(data).read_text()
-        except OSError as exc:
-            raise ConfigError(f"cannot read the map file {data}: {exc}") from None
+def map_from_json(text: str | bytes) -> dict:
+    """A map sent as JSON text, as a dict (ConfigError if it is not a JSON object)."""
     try:
         out = json.loads(text)
     except ValueError as exc:

@@ -122,7 +122,7 @@ def _fingers(
                 f"{', '.join(missing)} (it maps {', '.join(mapped)})"
             )
         return list(fingers), ()
-    chosen = [
+    chosen: list[str] = [
         f
         for f in FINGERS
         if f in mapped and not (mapped[f].optional and mapped[f].wrench not in bag.topics)

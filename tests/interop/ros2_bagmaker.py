@@ -103,6 +103,32 @@ def simulate(task: str = "grasp_battery", seed: int = 0) -> Truth:
     )  # fmt: skip
 
 
+def still_truth(duration_s: float = 2.0, press_n: float = 1.5) -> Truth:
+    """A hand holding still, each fingertip pressing `press_n` down after 1 s: a quick
+    ground truth (no simulation) for tests of the plumbing rather than the numbers."""
+    from dexforce_core.hand import HandCfg, build_hand_spec
+    from dexforce_core.hand.hand import Hand
+    from dexforce_core.tasks.base import Task
+
+    model = build_hand_spec(HandCfg(table=False)).compile()
+    hand, data = Hand(model), mujoco.MjData(model)
+    data.qpos[hand.qpos_adr] = Task.posture
+    mujoco.mj_kinematics(model, data)
+    t = np.linspace(0.0, duration_s, int(duration_s * 480) + 1)
+    n = len(t)
+    distal = [model.body(f"{f}_distal").id for f in FINGERS]
+    f_w = np.zeros((n, 4, 3))
+    f_w[t > 1.0, :, 2] = -press_n
+    palm = model.body("palm").id
+    tile = lambda a: np.tile(a, (n,) + (1,) * a.ndim)  # noqa: E731
+    return Truth(
+        "none", {}, t, tile(Task.posture), f_w, np.zeros((n, 4, 3)),
+        tile(data.xmat[distal].reshape(4, 3, 3)), tile(data.xpos[distal]),
+        tile(data.site_xpos[hand.all.tip_site]), data.xmat[palm].reshape(3, 3).copy(),
+        data.xpos[palm].copy(), np.zeros(3), np.array([1.0, 0, 0, 0]),
+    )  # fmt: skip
+
+
 def driver_joint_names(preset: str) -> dict[str, str]:
     """Studio joint -> the driver's name, by the rules of issue 13 (not the presets)."""
     if preset == "wonik_ros2":  # ah_joint0k -> thjk, 1k -> ff, 2k -> mf, 3k -> rf
