@@ -25,6 +25,7 @@ from server.live import LiveUnavailableError
 from server.services import Services
 from studio_ui.annotate import AnnotatePanel
 from studio_ui.frame_loop import FrameLoop
+from studio_ui.import_panel import ImportPanel
 from studio_ui.live_panel import LivePanel
 from studio_ui.plot import ForceChart, live_chart
 from studio_ui.recordings import RecordingsPanel
@@ -95,6 +96,7 @@ class Studio:
             self.recordings = RecordingsPanel(
                 self.server, s.store, self.load_recording, self._load_failed
             )
+            self.importer = ImportPanel(self.server, s.store, s.jobs, self.load_recording)
         with tabs.add_tab("Live", viser.Icon.HAND_FINGER):
             self.live = LivePanel(self.server, s.live, self.activate_live, self._recorded)
         with tabs.add_tab("k_f & Stage 2", viser.Icon.ADJUSTMENTS_HORIZONTAL):
