@@ -24,9 +24,10 @@ def primary_object(task: str) -> str | None:
 
 
 def episode_from_recording(path: Path | str, images: bool = False) -> dict[str, np.ndarray]:
-    """Arrays of one recording: t, x_o, f, moment, contact, targets, object_pose (T, 7),
-    goal (T, 3) where the task has a goal marker and, with `images`, image (T, H, W, 3)
-    uint8 (the wrist image at each frame)."""
+    """Arrays of one recording: t, x_o, f, moment, contact, targets, object_pose (T, 7)
+    where the recording tracked the task's object (a real robot's does not: only image
+    observations then), goal (T, 3) where the task has a goal marker and, with `images`,
+    image (T, H, W, 3) uint8 (the wrist image at each frame)."""
     p = Path(path)
     stat = p.stat()
     return dict(_cached(str(p.resolve()), stat.st_size, stat.st_mtime_ns, images))
@@ -52,7 +53,7 @@ def _episode(reader: RecordingReader, images: bool) -> dict[str, np.ndarray]:
     if goal is not None:
         ep["goal"] = np.tile(np.asarray(goal, dtype=np.float64), (len(a["t"]), 1))
     obj = primary_object(reader.meta.task)
-    if obj is not None:
+    if obj is not None and f"objects/{obj}/pos" in a:
         ep["object_pose"] = np.concatenate(
             [a[f"objects/{obj}/pos"], a[f"objects/{obj}/quat"]], axis=1
         )

@@ -229,17 +229,18 @@ def test_a_wrong_finger_mapping_shows_up_as_centimetres(make_bag, data_dir) -> N
 
 def test_a_real_stage2_bag_comes_back_as_a_replay(wonik, truth, tmp_path) -> None:
     """The robot tracked the targets `dexforce targets` made (zero stamps: timed by
-    arrival); its bag imports as a replay whose targets are those x_f."""
+    arrival); its bag imports as a replay whose targets are those x_f, which trains an
+    image policy (the real robot does not track the object: no state observations)."""
     demo, _ = _read(wonik[1]["recording"])
     _, x_b = targets_in_palm(demo, 0.0045)
     log_ns = EPOCH_NS + round(0.05e9) + np.round(demo["t"] * 1e9).astype(np.int64)
     extra = []
     for i, f in enumerate(("ff", "th")):
         extra += point_messages(f"/dexforce/targets/{f}", log_ns, x_b[:, i], "ah_palm_link")
-    bag = write_bag(truth, BagSpec(image_topic=None), tmp_path / "replay_bag", extra=extra)
+    bag = write_bag(truth, BagSpec(), tmp_path / "replay_bag", extra=extra)
     result = import_bag(
-        bag, tmp_path / "data", map=WONIK_MAP | {"image": None}, task="grasp_battery",
-        stage="replay", source_id=wonik[1]["id"],
+        bag, tmp_path / "data", map=WONIK_MAP, task="grasp_battery", stage="replay",
+        source_id=wonik[1]["id"],
     )  # fmt: skip
     arrays, meta = _read(result["recording"])
     assert meta.stage == "replay" and meta.source_id == wonik[1]["id"]
@@ -250,3 +251,11 @@ def test_a_real_stage2_bag_comes_back_as_a_replay(wonik, truth, tmp_path) -> Non
             expected = np.interp(arrays["t"], sent_t, x_f_w[:, i, a])
             inside = (arrays["t"] >= sent_t[0]) & (arrays["t"] <= sent_t[-1])
             np.testing.assert_allclose(arrays["targets"][inside, i, a], expected[inside], atol=1e-9)
+    from dexforce_core.learn.data import episode_from_recording
+    from dexforce_core.learn.dataset import DatasetCfg, EpisodeDataset
+
+    dataset = EpisodeDataset([episode_from_recording(result["recording"], images=True)],
+                             DatasetCfg(obs="rgb_ft"))  # fmt: skip
+    assert len(dataset) > 0 and dataset.image_shape == (3, 256, 256)
+    with pytest.raises(ConfigError, match="lacks object_pose"):
+        EpisodeDataset([episode_from_recording(result["recording"])], DatasetCfg(obs="state_ft"))

@@ -4,9 +4,6 @@
 from __future__ import annotations
 
 import csv
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +27,7 @@ def _expected(recording: Path, truth: Truth, k_f: float) -> tuple[np.ndarray, np
     return a["t"], (x_f - truth.p_palm) @ truth.R_palm  # R^T (x - p), row-wise
 
 
-def _read_mcap(path: Path) -> dict[str, list]:
+def read_mcap(path: Path) -> dict[str, list]:
     out: dict[str, list] = {}
     with open(path, "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
@@ -51,7 +48,7 @@ def test_mcap_targets_read_back_equal_x_f_in_the_palm_frame(studio_recording, tr
     out = tmp_path / "targets.mcap"
     info = write_targets(studio_recording, out, K_F)
     t, x_b = _expected(studio_recording, truth, K_F)
-    topics = _read_mcap(out)
+    topics = read_mcap(out)
     assert sorted(topics) == ["/dexforce/targets/ff", "/dexforce/targets/th"]
     with RecordingReader(studio_recording) as r:
         fingers, start_ns = r.meta.fingers, r.meta.extra["ros2"]["start_ns"]
@@ -107,16 +104,3 @@ def test_bad_requests_write_nothing(studio_recording, tmp_path):
         write_targets(studio_recording, existing, K_F)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["z.csv"]
     assert existing.read_text() == "keep me"
-
-
-def test_cli(studio_recording, tmp_path):
-    out = tmp_path / "t.mcap"
-    run = subprocess.run(
-        [sys.executable, "-m", "studio_ui.cli", "targets", str(studio_recording),
-         "--k-f", "0.005", "--out", str(out), "--topic-prefix", "/hand/x_f"],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    assert run.returncode == 0, run.stderr
-    info = json.loads(run.stdout.strip().splitlines()[-1])
-    assert info["topics"] == ["/hand/x_f/ff", "/hand/x_f/th"] and info["k_f"] == 0.005
-    assert sorted(_read_mcap(out)) == info["topics"]
