@@ -12,6 +12,7 @@ BENCHES = {
     "recording": "dexforce_core.bench.recording",
     "tasks": "dexforce_core.bench.tasks",
     "learn": "dexforce_core.bench.learn",
+    "ros2": "dexforce_core.bench.ros2",
 }
 
 

@@ -1,5 +1,5 @@
-"""Reading ROS 2 bags: a ROS 2 MCAP file (mcap + mcap-ros2-support) or a rosbag2 folder
-(rosbags), as one stream of raw messages that are decoded on demand.
+"""Reading ROS 2 bags: a ROS 2 MCAP file (`ros2_mcap`: mcap + mcap-ros2-support) or a
+rosbag2 folder (rosbags), as one stream of raw messages that are decoded on demand.
 
 `open_bag(path)` -> `Bag`: `topics` (name -> `TopicInfo`), `messages(topics)` yields
 (topic, log time ns, raw CDR bytes) in the order of the file (a recorder writes in log
@@ -28,7 +28,7 @@ from collections.abc import Collection, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any, BinaryIO
+from typing import Any
 
 from dexforce_core.errors import ConfigError, DexForceError, NotFoundError, RecordingError
 
@@ -129,6 +129,8 @@ def open_bag(path: Path | str) -> Bag:
     with open(path, "rb") as fh:
         head = fh.read(len(MCAP_MAGIC))
     if head == MCAP_MAGIC:
+        from dexforce_core.interop.ros2_mcap import McapBag
+
         return McapBag(path)
     if path.suffix == ".db3":
         raise RecordingError(
@@ -154,124 +156,6 @@ def _sha256(path: Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
-
-
-class McapBag(Bag):
-    """A ROS 2 MCAP file (cdr messages, ros2msg schemas), read sequentially."""
-
-    def __init__(self, path: Path) -> None:
-        super().__init__(path)
-        self._mcap = require("mcap.stream_reader")
-        self._end_of_file = require("mcap.exceptions").EndOfFile
-        self._factory = require("mcap_ros2.decoder").DecoderFactory()
-        self._size = max(path.stat().st_size, 1)
-        self._file: BinaryIO | None = None
-        self._channels: dict[str, Any] = {}  # topic -> (channel, schema)
-        self._decoders: dict[str, Any] = {}
-        self._scan()
-
-    def _scan(self) -> None:
-        """Topics and counts: from the summary, else (damaged file) by reading it all."""
-        counts = self._summary_counts()
-        if counts is None:
-            counts = {}
-            try:
-                for topic, _, _ in self._records(None):
-                    counts[topic] = counts.get(topic, 0) + 1
-            finally:
-                self.close()
-        if not self._channels:
-            raise RecordingError(f"{self.path}: no readable channel (damage: {self.damage})")
-        self.topics = {
-            t: TopicInfo(_type_name(schema), counts.get(t, 0))
-            for t, (_, schema) in self._channels.items()
-        }
-
-    def _summary_counts(self) -> dict[str, int] | None:
-        reader_mod = require("mcap.reader")
-        try:
-            with open(self.path, "rb") as fh:
-                summary = reader_mod.make_reader(fh).get_summary()
-        except Exception:  # no footer or summary: a truncated file, scanned instead
-            return None
-        if summary is None or summary.statistics is None:
-            return None
-        counts = summary.statistics.channel_message_counts
-        for channel in summary.channels.values():
-            self._channels[channel.topic] = (channel, summary.schemas.get(channel.schema_id))
-        return {c.topic: counts.get(c.id, 0) for c in summary.channels.values()}
-
-    def messages(self, topics: Collection[str]) -> Iterator[Message]:
-        self.damage = None
-        try:
-            yield from self._records(set(topics))
-        finally:
-            self.close()
-
-    def _records(self, topics: set[str] | None) -> Iterator[Message]:
-        records_mod = require("mcap.records")
-        self._file = open(self.path, "rb")  # noqa: SIM115 - closed by close()
-        reader = self._mcap.StreamReader(self._file, validate_crcs=True)
-        by_id: dict[int, str] = {}
-        schemas: dict[int, Any] = {}
-        try:
-            for record in reader.records:
-                if isinstance(record, records_mod.Message):
-                    topic = by_id.get(record.channel_id)
-                    if topic is not None and (topics is None or topic in topics):
-                        yield topic, record.log_time, record.data
-                elif isinstance(record, records_mod.Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, records_mod.Channel):
-                    by_id[record.id] = record.topic
-                    self._channels.setdefault(record.topic, (record, schemas.get(record.schema_id)))
-        except Exception as exc:  # corrupt input raises many types; we stop and say where
-            if isinstance(exc, self._end_of_file):
-                why = "the file ends inside a record (truncated)"
-            else:
-                why = f"{type(exc).__name__}: {exc}"
-            self.damage = f"read stopped at byte {self._tell()}: {why}"
-            log.warning("%s: %s", self.path, self.damage)
-
-    def _tell(self) -> int:
-        try:
-            return self._file.tell() if self._file is not None else 0
-        except (OSError, ValueError):
-            return 0
-
-    def decode(self, topic: str, raw: bytes) -> Any:
-        decoder = self._decoders.get(topic)
-        if decoder is None:
-            channel, schema = self._channels[topic]
-            try:
-                decoder = self._factory.decoder_for(channel.message_encoding, schema)
-            except Exception as exc:
-                raise RecordingError(
-                    f"{self.path}: cannot read the schema of {topic}: {exc}"
-                ) from None
-            if decoder is None:
-                enc = "none" if schema is None else schema.encoding
-                raise RecordingError(
-                    f"{self.path}: {topic} is {channel.message_encoding} with {enc} schemas; "
-                    "allowed: cdr messages with ros2msg schemas"
-                )
-            self._decoders[topic] = decoder
-        try:
-            return decoder(raw)
-        except Exception as exc:
-            raise RecordingError(f"{self.path}: cannot decode a {topic} message: {exc}") from None
-
-    def fraction_read(self) -> float:
-        return min(self._tell() / self._size, 1.0)
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-
-
-def _type_name(schema: Any) -> str:
-    return "" if schema is None else str(schema.name)
 
 
 class Rosbag2Bag(Bag):

@@ -44,10 +44,8 @@ from dexforce_core.interop.hand_fk import HandFK
 from dexforce_core.interop.ros2_bag import Bag, open_bag, sha256_of, stamp_ns
 from dexforce_core.interop.ros2_map import load_map
 from dexforce_core.interop.ros2_messages import (
-    JointIndex,
+    Readers,
     image_rgb,
-    point_values,
-    wrench_values,
 )
 from dexforce_core.interop.ros2_plan import Plan, Start, add_tf, is_static, make_plan, prime
 from dexforce_core.interop.ros2_scene import Scene
@@ -65,6 +63,9 @@ LAG_NS = 500_000_000
 """How far one topic may run ahead of another (transport delays) before a silent topic
 counts as stopped, and how long a frame waits for its image."""
 PROGRESS_EVERY = 90
+STALL_CHECK_EVERY = 64
+"""Messages without a new frame between checks for a topic that stopped."""
+CROSSED, IMAGE = 1, 2  # what a message may make ready (`ImportRun._push`)
 
 Progress = Callable[[float, str], None]
 
@@ -146,16 +147,12 @@ class ImportRun:
         self.bag, self.plan, self.fk, self.image_size = bag, plan, fk, image_size
         self.t0, self.bias = start.t0_ns, start.bias
         self.tf = start.tf.static_copy()  # timed edges are read again, near each check
-        joints = JointIndex(plan.rmap.joint_states, plan.joint_names)
-        self.joint = Stream(
-            plan.rmap.joint_states,
-            lambda r: joints.values(bag.decode(plan.rmap.joint_states, r)),
-            stamp_ns,
-        )
-        self.wrench = [self._stream(f.wrench, wrench_values) for f in plan.fingers]
+        self.read = read = Readers(bag.decode, plan.rmap.joint_states, plan.joint_names)
+        self.joint = Stream(plan.rmap.joint_states, read.joint, stamp_ns)
+        self.wrench = [Stream(f.wrench, read.wrench(f.wrench), stamp_ns) for f in plan.fingers]
         palm = plan.rmap.palm_frame
         self.target = [
-            self._stream(f.target, lambda m: point_values(m, palm))
+            Stream(f.target, read.point(f.target, palm), stamp_ns)
             for f in plan.fingers
             if f.target is not None
         ]
@@ -169,13 +166,10 @@ class ImportRun:
         self.checks = TfCheck(plan, self.tf, self.R_palm, self.p_palm)
         self.k = 0
         self.clock = 0
-        self.pending: deque[tuple[int, Frame]] = deque()
+        self.pending: deque[tuple[int, Frame]] = deque()  # waiting for their image
         self.ended: str | None = None
         self.writer: RecordingWriter | None = None
         self.n_images = 0
-
-    def _stream(self, topic: str, values: Callable[[Any], np.ndarray]) -> Stream:
-        return Stream(topic, lambda raw: values(self.bag.decode(topic, raw)), stamp_ns)
 
     @property
     def frame_ns(self) -> int:
@@ -202,11 +196,19 @@ class ImportRun:
             raise
 
     def _pass(self, progress: Progress) -> None:
-        last_report = 0
+        last_report, waited = 0, 0
         for topic, log_ns, raw in self.bag.messages(self.plan.topics):
             self.clock = max(self.clock, log_ns)
-            self._push(topic, log_ns, raw)
-            self._emit()
+            step = self._push(topic, log_ns, raw)
+            if step == CROSSED:
+                waited = 0 if self._emit() else waited + 1
+            elif step == IMAGE:
+                self._flush(final=False)
+            waited += step != CROSSED
+            if waited >= STALL_CHECK_EVERY:  # also decides frames still waiting for images
+                waited = 0
+                self._stalled()
+                self._flush(final=False)
             if self.ended:
                 break
             if self.k - last_report >= PROGRESS_EVERY:
@@ -219,25 +221,32 @@ class ImportRun:
             self.ended = f"the bag is damaged ({self.bag.damage}); imported what came before"
         self._flush(final=True)
 
-    def _push(self, topic: str, log_ns: int, raw: bytes) -> None:
+    def _push(self, topic: str, log_ns: int, raw: bytes) -> int:
+        """Take one message: CROSSED when a state topic reached the next frame's time,
+        IMAGE for an image, else 0."""
         stream = self.by_topic.get(topic)
         if stream is not None:
             stream.push(log_ns, raw)
-        elif self.image is not None and topic == self.image.topic:
+            return CROSSED if (stream.newest_ns or 0) >= self.frame_ns else 0
+        if self.image is not None and topic == self.image.topic:
             self.image.push(log_ns, raw)
-        elif is_static(topic) or self.checks.wants(raw, self.t0):
+            return IMAGE
+        if is_static(topic) or self.checks.wants(raw, self.t0):
             add_tf(self.tf, topic, self.bag.decode(topic, raw))
             self.checks.saw(raw)
+        return 0
 
-    def _emit(self) -> None:
+    def _emit(self) -> bool:
+        """Make the frames every state topic has reached; whether any was made."""
+        k0 = self.k
         while self.ended is None and all(
             s.newest_ns is not None and s.newest_ns >= self.frame_ns for s in self.state
         ):
             T = self.frame_ns
-            gap = max(self.state, key=lambda s: s.gap_at(T))
-            if gap.gap_at(T) > self.plan.rmap.max_gap_s * 1e9:
+            gap, ns = max(((s, s.gap_at(T)) for s in self.state), key=lambda x: x[1])
+            if ns > self.plan.rmap.max_gap_s * 1e9:
                 self.ended = (
-                    f"{gap.topic} has no message for {gap.gap_at(T) / 1e9:.3f} s around "
+                    f"{gap.topic} has no message for {ns / 1e9:.3f} s around "
                     f"t={(T - self.t0) / 1e9:.2f} s (the map's max_gap_s is "
                     f"{self.plan.rmap.max_gap_s:g}); the recording ends there"
                 )
@@ -246,8 +255,8 @@ class ImportRun:
             self.k += 1
             for s in self.state:
                 s.trim(self.frame_ns)
-        self._stalled()
         self._flush(final=False)
+        return self.k > k0
 
     def _stalled(self) -> None:
         ahead = max((s.newest_ns or 0) for s in self.state)
@@ -265,16 +274,17 @@ class ImportRun:
     def _flush(self, final: bool) -> None:
         """Write the frames whose image is decided (all of them at the end)."""
         assert self.writer is not None
+        image = self.image
         while self.pending:
             T, frame = self.pending[0]
-            if self.image is not None and not final and not self.image.ready(T, self.clock, LAG_NS):
-                return
+            if image is not None and not final and not image.ready(T, self.clock, LAG_NS):
+                break
             self.pending.popleft()
-            if self.image is not None:
-                raw = self.image.pick(T)
-                if raw is not None:
-                    frame.image = image_rgb(self.bag.decode(self.image.topic, raw), self.image_size)
-                    self.n_images += 1
+            raw = None if image is None else image.pick(T)
+            if raw is not None:
+                assert image is not None
+                frame.image = image_rgb(self.read.image(image.topic, raw), self.image_size)
+                self.n_images += 1
             self.writer.write(frame)
         self.checks.evaluate(self.clock, final)
 

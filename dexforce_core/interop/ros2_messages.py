@@ -8,13 +8,14 @@ serves both. Quaternions come in as x y z w and leave as w x y z.
 from __future__ import annotations
 
 import io
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from PIL import Image
 
 from dexforce_core.errors import ConfigError, RecordingError
+from dexforce_core.interop.ros2_cdr import FastDecoder, JointNumbers
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
@@ -55,20 +56,19 @@ class JointIndex:
             idx = self._cache[key] = np.array([where[n] for n in self.bag_names])
         return idx
 
-    def values(self, msg: Any) -> np.ndarray:
+    def values(self, numbers: JointNumbers) -> np.ndarray:
         """(48,): q (16) rad, qd (16) rad/s, tau (16) N m in studio order; qd and tau
         are NaN when the message leaves velocity or effort empty."""
-        idx = self.index(msg.name)
-        n = len(msg.name)
-        q = np.asarray(msg.position, dtype=np.float64)
+        names, q, velocity, effort = numbers
+        idx = self.index(names)
+        n = len(names)
         if len(q) != n:
             raise RecordingError(
                 f"{self.topic}: {len(q)} positions for {n} joint names; they must match"
             )
         out = np.full(48, np.nan)
         out[:16] = q[idx]
-        for k, field in ((1, msg.velocity), (2, msg.effort)):
-            values = np.asarray(field, dtype=np.float64)
+        for k, values in ((1, velocity), (2, effort)):
             if len(values) == n:
                 out[16 * k : 16 * (k + 1)] = values[idx]
         if not np.isfinite(out[:16]).all():
@@ -76,13 +76,46 @@ class JointIndex:
         return out
 
 
-def wrench_values(msg: Any) -> np.ndarray:
-    """(6,): force (N) and torque (N m) in the sensor frame."""
-    f, t = msg.wrench.force, msg.wrench.torque
-    out = np.array([f.x, f.y, f.z, t.x, t.y, t.z], dtype=np.float64)
-    if not np.isfinite(out).all():
-        raise RecordingError(f"a wrench of frame {msg.header.frame_id!r} is NaN or infinite")
-    return out
+class Readers:
+    """Raw messages -> the numbers the streams interpolate (`ros2_cdr`'s checked fast
+    path for wrenches and joints).
+
+    Args:
+        decode: the bag's decoder, (topic, raw) -> message object.
+        joint_topic / bag_joint_names: the JointState topic, the bag's names of the
+            studio's 16 joints in studio order.
+    """
+
+    def __init__(
+        self, decode: Callable[[str, bytes], Any], joint_topic: str, bag_joint_names: Sequence[str]
+    ) -> None:
+        self.decode = decode
+        self.fast = FastDecoder(decode)
+        self.joint_topic = joint_topic
+        self.joints = JointIndex(joint_topic, bag_joint_names)
+
+    def joint(self, raw: bytes) -> np.ndarray:
+        """(48,) of `JointIndex.values`."""
+        return self.joints.values(self.fast.read("joint_state", self.joint_topic, raw))
+
+    def wrench(self, topic: str) -> Callable[[bytes], np.ndarray]:
+        """raw -> (6,): force (N) and torque (N m) in the sensor frame."""
+
+        def read(raw: bytes) -> np.ndarray:
+            out = self.fast.read("wrench", topic, raw)
+            if not np.isfinite(out).all():
+                raise RecordingError(f"{topic}: a wrench is NaN or infinite")
+            return out
+
+        return read
+
+    def image(self, topic: str, raw: bytes) -> bytes:
+        """The compressed bytes of a CompressedImage."""
+        return self.fast.read("image", topic, raw)
+
+    def point(self, topic: str, frame: str) -> Callable[[bytes], np.ndarray]:
+        """raw -> (3,) m of a PointStamped in `frame`."""
+        return lambda raw: point_values(self.decode(topic, raw), frame)
 
 
 def point_values(msg: Any, frame: str) -> np.ndarray:
@@ -111,11 +144,10 @@ def tf_edges(msg: Any) -> list[tuple[str, str, int, np.ndarray, np.ndarray]]:
     return out
 
 
-def image_rgb(msg: Any, size: int | None) -> np.ndarray:
-    """A CompressedImage (JPEG or PNG) as (H, W, 3) uint8; with `size`, centre-cropped
-    to a square and scaled to size x size pixels (JPEGs are decoded at reduced scale)."""
-    data = msg.data
-    raw = data.tobytes() if hasattr(data, "tobytes") else bytes(data)
+def image_rgb(raw: bytes, size: int | None) -> np.ndarray:
+    """A compressed image's bytes (JPEG or PNG) as (H, W, 3) uint8; with `size`,
+    centre-cropped to a square and scaled to size x size pixels (JPEGs are decoded at
+    reduced scale)."""
     try:
         with Image.open(io.BytesIO(raw)) as img:
             if img.format not in ("JPEG", "PNG"):

@@ -23,10 +23,9 @@ from dexforce_core.interop.ros2_messages import (
     POINT,
     TF_MESSAGE,
     WRENCH,
-    JointIndex,
+    Readers,
     message_types,
     tf_edges,
-    wrench_values,
 )
 from dexforce_core.interop.ros2_streams import Stream
 from dexforce_core.interop.tf_tree import TfTree
@@ -186,8 +185,8 @@ def add_tf(tree: TfTree, topic: str, msg: object) -> None:
 def prime(bag: Bag, plan: Plan, object_frame: str | None) -> Start:
     """Read the start of the bag (see the module docstring); errors say what is missing."""
     rmap = plan.rmap
-    joints = JointIndex(rmap.joint_states, plan.joint_names)
-    streams = {f.wrench: _wrench_stream(bag, f.wrench) for f in plan.fingers}
+    read = Readers(bag.decode, rmap.joint_states, plan.joint_names)
+    streams = {f.wrench: Stream(f.wrench, read.wrench(f.wrench), stamp_ns) for f in plan.fingers}
     first_joint: int | None = None
     tf = TfTree()
     t0: int | None = None
@@ -195,7 +194,7 @@ def prime(bag: Bag, plan: Plan, object_frame: str | None) -> Start:
     for topic, log_ns, raw in bag.messages([rmap.joint_states, *streams, *plan.tf_topics]):
         if topic == rmap.joint_states:
             if first_joint is None:
-                joints.values(bag.decode(topic, raw))  # every mapped joint is there
+                read.joint(raw)  # every mapped joint is there
                 first_joint = stamp_ns(raw) or log_ns
         elif topic in streams:
             streams[topic].push(log_ns, raw)
@@ -211,10 +210,6 @@ def prime(bag: Bag, plan: Plan, object_frame: str | None) -> Start:
         silent += [rmap.joint_states] if first_joint is None else []
         raise RecordingError(f"{bag.path.name}: no messages on {', '.join(silent)}")
     return Start(t0, _tares(bag, streams, t0 + tare0, t0 + tare1, rmap.tare_s), tf)
-
-
-def _wrench_stream(bag: Bag, topic: str) -> Stream:
-    return Stream(topic, lambda raw: wrench_values(bag.decode(topic, raw)), stamp_ns)
 
 
 def _primed(
