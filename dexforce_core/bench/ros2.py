@@ -50,7 +50,11 @@ Msg = tuple[int, str, bytes]  # (log ns, topic, CDR)
 class _Templates:
     """CDR messages serialised once by rosbags; `stamp` and the numbers are patched."""
 
-    def __init__(self) -> None:
+    def __init__(self, pool: int = IMAGE_POOL) -> None:
+        self.pool = pool
+        self._build()
+
+    def _build(self) -> None:
         ts_mod = require("rosbags.typesys")
         self.ts = ts_mod.get_typestore(ts_mod.Stores.ROS2_HUMBLE)
         T = self.ts.types
@@ -97,13 +101,13 @@ class _Templates:
 
     @functools.cached_property
     def images(self) -> list[bytes]:
-        """`IMAGE_POOL` different JPEGs of a moving scene with sensor noise (~40 kB each, like a
+        """`pool` different JPEGs of a moving scene with sensor noise (~40 kB each, like a
         camera's; more of them than one chunk holds, so zstd cannot fold repeats)."""
         T = self.ts.types
         yy, xx = np.mgrid[0 : IMAGE_WH[1], 0 : IMAGE_WH[0]]
         noise = np.random.default_rng(0).normal(0.0, 6.0, (*xx.shape, 3))
         out = []
-        for k in range(IMAGE_POOL):
+        for k in range(self.pool):
             img = np.stack([(xx + 8 * k) % 256, (yy + 3 * k) % 256, (xx + yy) % 200], -1)
             img = np.clip(img + np.roll(noise, 7 * k, axis=1), 0, 255).astype(np.uint8)
             buf = io.BytesIO()
@@ -223,13 +227,13 @@ def _import(bag: Path, out: Path) -> dict:
 
 
 def run(quick: bool = False, minutes: float = 10.0) -> dict:
-    """Write a bag of `minutes` (20 s with `quick`) and its first minute; import both."""
-    seconds = 20.0 if quick else 60.0 * minutes
+    """Write a bag of `minutes` (4 s with `quick`) and its first minute; import both."""
+    seconds = 4.0 if quick else 60.0 * minutes
     short = min(60.0, seconds / 2)
     tmp = Path(tempfile.mkdtemp(prefix="bench-ros2-"))
     try:
         t0 = time.perf_counter()
-        templates = _Templates()
+        templates = _Templates(pool=12 if quick else IMAGE_POOL)
         n_msgs = write_bag(tmp / "long.mcap", seconds, templates)
         write_bag(tmp / "short.mcap", short, templates)
         write_s = time.perf_counter() - t0

@@ -24,7 +24,7 @@ def test_bench_sim_prints_json_last_line():
 def test_public_names_resolve():
     import importlib
 
-    names = ("hand", "control", "recording", "tasks", "pipeline", "learn", "report")
+    names = ("hand", "control", "recording", "tasks", "pipeline", "learn", "report", "interop")
     modules = [importlib.import_module(f"dexforce_core.{n}") for n in names]
     modules.append(importlib.import_module("studio_ui"))
     for module in modules:
@@ -48,6 +48,8 @@ def test_console_entry_lists_every_command():
         "evaluate",
         "report",
         "bench",
+        "import",
+        "targets",
         "serve",
         "studio",
     ):
@@ -70,3 +72,10 @@ def test_bench_tasks_runs_a_variant_only_where_a_task_has_it():
     rows = run(quick=True, tasks=["slide_cube", "unscrew_nut"], n=1, variant="ood")
     assert list(rows) == ["unscrew_nut/ood"]
     assert rows["unscrew_nut/ood"]["n"] == 1 and 0 <= rows["unscrew_nut/ood"]["demo_success"] <= 1
+
+
+def test_bench_ros2_quick_prints_json():
+    result = _bench_quick("ros2", timeout=300)
+    assert result["bag_s"] == 4.0 and result["frames"] >= 4 * 30 - 2
+    assert result["images"] >= result["frames"] - 1
+    assert result["bag_s_per_cpu_s"] > 0 and result["peak_rss_mib"] > 50
