@@ -121,3 +121,10 @@ def test_every_error_is_one_of_ours(data_dir, tmp_path) -> None:
     with pytest.raises(DexForceError):
         import_bag(path, data_dir, preset="wonik_ros2")
     _nothing_written(data_dir)
+
+
+def test_without_the_ros2_extra_the_error_says_how_to_install_it() -> None:
+    from dexforce_core.interop.ros2_bag import Ros2Unavailable, require
+
+    with pytest.raises(Ros2Unavailable, match=r"pip install 'dexforce-studio\[ros2\]'"):
+        require("rosbags_not_installed_here.highlevel")
