@@ -35,6 +35,19 @@ Observation = Literal["rgb_ft", "rgb_contact", "rgb", "state_ft", "state_contact
 OBSERVATIONS: tuple[Observation, ...] = get_args(Observation)
 """Policy observation variants: wrist image or state, with F/T, binary contact or neither."""
 
+ImportStage = Literal["kinesthetic", "replay"]
+IMPORT_STAGES: tuple[ImportStage, ...] = get_args(ImportStage)
+"""What a real-robot ROS 2 bag comes in as: a Stage-1 demo or a real Stage-2 replay."""
+
+Ros2Preset = Literal["wonik_ros2", "simlab_v4"]
+ROS2_PRESETS: tuple[Ros2Preset, ...] = get_args(Ros2Preset)
+"""The Allegro drivers whose names a ROS 2 import knows (`interop.ros2_map.PRESETS`)."""
+
+ForceConvention = Literal["environment_on_tip", "tip_on_environment"]
+FORCE_CONVENTIONS: tuple[ForceConvention, ...] = get_args(ForceConvention)
+"""Which force an F/T sensor's reading is: the environment's on the tip, or the tip's on
+the environment (what the studio stores)."""
+
 ModelSize = Literal["tiny", "small", "paper"]
 MODEL_SIZES: tuple[ModelSize, ...] = get_args(ModelSize)
 """Diffusion Policy U-Net widths: tiny (tests), small (CPU), paper (256/512/1024)."""

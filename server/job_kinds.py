@@ -31,15 +31,15 @@ import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
-from dexforce_core.interop.ros2_map import PresetName, load_map
-from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
+from dexforce_core.interop.ros2_map import load_map
+from dexforce_core.kinds import Action, ImportStage, ModelSize, Observation, Ros2Preset, TargetKind
 from dexforce_core.recording import read_meta
 from server.paths import NAME_PATTERN, existing_recording, policy_dir, staged_import
 
@@ -165,10 +165,10 @@ class ImportParams(_Params):
     upload: Name
     filename: str | None = Field(None, max_length=255, description="the uploaded file's name")
     map: dict[str, Any] | None = Field(None, description="the ROS 2 map (README: ROS 2)")
-    preset: PresetName | None = None
+    preset: Ros2Preset | None = None
     task: TaskName | None = Field(None, description="the sim task the demo shows")
     variant: Name = "default"
-    stage: Literal["kinesthetic", "replay"] = "kinesthetic"
+    stage: ImportStage = "kinesthetic"
     source_id: Name | None = Field(None, description="replay: the demo whose targets ran")
 
     @model_validator(mode="after")

@@ -19,7 +19,8 @@ from collections.abc import Callable
 import viser
 
 from dexforce_core.errors import DexForceError
-from dexforce_core.interop.ros2_map import PRESETS, load_map, map_from_json
+from dexforce_core.interop.ros2_map import load_map, map_from_json
+from dexforce_core.kinds import IMPORT_STAGES, ROS2_PRESETS
 from dexforce_core.tasks import task_names
 from server.imports import staged_import
 from server.jobdb import JobRecord
@@ -31,7 +32,6 @@ log = logging.getLogger(__name__)
 
 NO_PRESET = "(map file only)"
 NO_TASK = "(none: hand only)"
-STAGES = ("kinesthetic", "replay")
 
 
 class ImportPanel:
@@ -49,14 +49,14 @@ class ImportPanel:
         gui = server.gui
         with gui.add_folder("Import ROS 2 bag", expand_by_default=False):
             self.preset = gui.add_dropdown(
-                "Preset", (*sorted(PRESETS), NO_PRESET), initial_value="wonik_ros2"
+                "Preset", (*ROS2_PRESETS, NO_PRESET), initial_value=ROS2_PRESETS[0]
             )
             self.map_button = gui.add_upload_button("Map (JSON)", icon=viser.Icon.FILE_UPLOAD)
             self.map_status = gui.add_markdown("No map file: the preset as it is.")
             self.task = gui.add_dropdown(
                 "Sim task", (NO_TASK, *task_names()), initial_value=NO_TASK
             )
-            self.stage = gui.add_dropdown("Stage", STAGES, initial_value=STAGES[0])
+            self.stage = gui.add_dropdown("Stage", IMPORT_STAGES, initial_value=IMPORT_STAGES[0])
             self.bag_button = gui.add_upload_button("Import bag (.mcap)", icon=viser.Icon.UPLOAD)
             self.progress = JobProgress(server)
         self._wire()

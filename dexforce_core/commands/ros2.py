@@ -9,7 +9,8 @@ from pathlib import Path
 from dexforce_core.commands.pipeline import run_with_bar
 from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.errors import ConfigError
-from dexforce_core.interop.ros2_map import PRESETS, TARGET_TOPIC
+from dexforce_core.interop.ros2_map import TARGET_TOPIC
+from dexforce_core.kinds import IMPORT_STAGES, ROS2_PRESETS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,10 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("file", type=Path, help="a ROS 2 .mcap file or a rosbag2 folder")
     p.add_argument("--map", type=Path, help="the map (JSON): topics, joints, sensor mounts")
-    p.add_argument("--preset", choices=sorted(PRESETS), help="a driver's names (see README)")
+    p.add_argument("--preset", choices=ROS2_PRESETS, help="a driver's names (see README)")
     p.add_argument("--task", help="the sim task the demo shows (needed to replay it in sim)")
     p.add_argument("--variant", default="default", help="the task's variant")
-    p.add_argument("--stage", choices=("kinesthetic", "replay"), default="kinesthetic")
+    p.add_argument("--stage", choices=IMPORT_STAGES, default=IMPORT_STAGES[0])
     p.add_argument("--source-id", help="replay: the id of the demo whose targets were replayed")
     p.add_argument("--data-dir", type=Path, default=Path("recordings"))
     p.set_defaults(func=_import)
@@ -54,7 +55,7 @@ def _import(args: argparse.Namespace) -> int:
     from dexforce_core.interop.ros2_import import import_bag
 
     if args.map is None and args.preset is None:
-        raise ConfigError(f"give --map MAP.json or --preset ({', '.join(sorted(PRESETS))})")
+        raise ConfigError(f"give --map MAP.json or --preset ({', '.join(ROS2_PRESETS)})")
     result = run_with_bar(
         f"import {args.file.name}",
         import_bag,

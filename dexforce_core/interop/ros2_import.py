@@ -51,14 +51,13 @@ from dexforce_core.interop.ros2_plan import Plan, Start, add_tf, is_static, make
 from dexforce_core.interop.ros2_scene import Scene
 from dexforce_core.interop.ros2_streams import ImageQueue, Stream
 from dexforce_core.interop.ros2_tfcheck import CHECK_EVERY, TfCheck
-from dexforce_core.kinds import Stage
+from dexforce_core.kinds import IMPORT_STAGES, ImportStage
 from dexforce_core.recording import Frame, RecordingWriter
 from dexforce_core.recording.paths import new_recording_file, recording_id_from_path
 from dexforce_core.validate import choice
 
 log = logging.getLogger(__name__)
 
-IMPORT_STAGES: tuple[Stage, ...] = ("kinesthetic", "replay")
 LAG_NS = 500_000_000
 """How far one topic may run ahead of another (transport delays) before a silent topic
 counts as stopped, and how long a frame waits for its image."""
@@ -81,7 +80,7 @@ def import_bag(
     map: dict | Path | None = None,  # noqa: A002 - the CLI's and REST's word
     preset: str | None = None,
     task: str | None = None,
-    stage: Stage = "kinesthetic",
+    stage: ImportStage = "kinesthetic",
     variant: str = "default",
     source_id: str | None = None,
     source_name: str | None = None,

@@ -39,19 +39,16 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from dexforce_core.errors import ConfigError
-from dexforce_core.kinds import FINGERS, Finger
+from dexforce_core.kinds import FINGERS, Finger, ForceConvention, Ros2Preset
 
 STUDIO_JOINTS: tuple[str, ...] = tuple(f"{f}j{i}" for f in FINGERS for i in range(4))
 """The studio's (Menagerie's) joint names, the order of a recording's q."""
 
-Convention = Literal["environment_on_tip", "tip_on_environment"]
-CONVENTIONS: tuple[Convention, ...] = get_args(Convention)
-PresetName = Literal["wonik_ros2", "simlab_v4"]
 MAX_TARE_S = 60.0
 MAX_TARE_LEN_S = 10.0
 IMAGE_SIZES = (16, 1024)
@@ -101,7 +98,7 @@ class FingerMap(_Model):
     """One finger's fingertip sensor (and optional /tf frame and target topic)."""
 
     wrench: Topic
-    convention: Convention
+    convention: ForceConvention
     mount: Mount | None = None
     tf_frame: FrameId | None = None
     tf_point: Vec3 = (0.0, 0.0, 0.0)
@@ -142,7 +139,7 @@ class ObjectMap(_Model):
 class Ros2Map(_Model):
     """A validated map (see the module docstring); build it with `load_map`."""
 
-    preset: PresetName | None = None
+    preset: Ros2Preset | None = None
     joint_states: Topic = "/joint_states"
     joints: dict[Annotated[str, Field(min_length=1, max_length=256)], str]
     palm_frame: FrameId = "palm_link"
@@ -329,4 +326,5 @@ def _simlab_v4() -> dict:
 
 
 PRESETS = {"wonik_ros2": _wonik_ros2, "simlab_v4": _simlab_v4}
-"""Preset name -> a function returning its map as JSON (a fresh dict each call)."""
+"""Preset name (`kinds.ROS2_PRESETS`) -> a function returning its map as JSON (a fresh
+dict each call)."""

@@ -20,6 +20,14 @@ import numpy as np
 from dexforce_core.errors import RecordingError
 
 
+def backwards(topic: str, n: int, t_ns: int, last_ns: int) -> RecordingError:
+    """The error for a stamp before the previous one of its topic."""
+    return RecordingError(
+        f"{topic}: header.stamp goes backwards at message {n}: {t_ns} ns after {last_ns} ns "
+        f"({(last_ns - t_ns) / 1e6:.3f} ms earlier); the stamps of a topic must not decrease"
+    )
+
+
 @dataclass
 class Sample:
     t_ns: int
@@ -52,11 +60,7 @@ class Stream:
         last = self._last_ns
         if last is not None:
             if t < last:
-                raise RecordingError(
-                    f"{self.topic}: header.stamp goes backwards at message {self.count + 1}: "
-                    f"{t} ns after {last} ns ({(last - t) / 1e6:.3f} ms earlier); the stamps "
-                    "of a topic must not decrease"
-                )
+                raise backwards(self.topic, self.count + 1, t, last)
             if t == last:
                 self.repeats += 1
                 return
@@ -146,10 +150,7 @@ class ImageQueue:
         if self.items and t <= self.items[-1][0]:
             if t == self.items[-1][0]:
                 return
-            raise RecordingError(
-                f"{self.topic}: header.stamp goes backwards at message {self.count + 1}: "
-                f"{t} ns after {self.items[-1][0]} ns; the stamps of a topic must not decrease"
-            )
+            raise backwards(self.topic, self.count + 1, t, self.items[-1][0])
         self.count += 1
         self.items.append((t, raw))
 

@@ -7,12 +7,13 @@ bad map get 422 at once, and the upload is discarded.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated
 
 from fastapi import APIRouter, Query, Request
 from fastapi.concurrency import run_in_threadpool
 
-from dexforce_core.interop.ros2_map import PresetName, map_from_json
+from dexforce_core.interop.ros2_map import map_from_json
+from dexforce_core.kinds import ImportStage, Ros2Preset
 from server.deps import JobsDep, StoreDep
 from server.imports import staged_import
 from server.paths import NAME_PATTERN
@@ -48,10 +49,10 @@ async def import_ros2(
     request: Request,
     store: StoreDep,
     jobs: JobsDep,
-    preset: PresetName | None = None,
+    preset: Ros2Preset | None = None,
     task: NameQuery = None,
     variant: Annotated[str, Query(pattern=NAME_PATTERN)] = "default",
-    stage: Literal["kinesthetic", "replay"] = "kinesthetic",
+    stage: ImportStage = "kinesthetic",
     source_id: NameQuery = None,
 ) -> JobOut:
     """Upload a real-robot ROS 2 MCAP: an `import` job makes the recording (follow it at

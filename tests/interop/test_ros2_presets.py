@@ -25,6 +25,13 @@ PRESETS = ("wonik_ros2", "simlab_v4")
 PALM = {"wonik_ros2": "ah_palm_link", "simlab_v4": "palm_link"}
 
 
+def test_the_presets_are_the_closed_set_of_kinds() -> None:
+    from dexforce_core.interop import PRESETS
+    from dexforce_core.kinds import ROS2_PRESETS
+
+    assert tuple(PRESETS) == ROS2_PRESETS and set(PRESETS) == set(PALM)
+
+
 @pytest.fixture(scope="module")
 def model() -> mujoco.MjModel:
     return build_hand_spec(HandCfg(table=False)).compile()
