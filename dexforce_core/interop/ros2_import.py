@@ -167,7 +167,7 @@ class ImportRun:
         self.clock = 0
         self.pending: deque[tuple[int, Frame]] = deque()  # waiting for their image
         self.ended: str | None = None
-        self.writer: RecordingWriter | None = None
+        self.writer: RecordingWriter  # made by `write`
         self.n_images = 0
 
     @property
@@ -184,13 +184,16 @@ class ImportRun:
             self.writer = RecordingWriter(
                 path, meta, joint_names=JOINT_NAMES, scene_xml=scene.scene_xml
             )
+        except BaseException:
+            _rmdir_if_empty(path.parent)
+            raise
+        try:
             self._pass(progress)
             if self.writer.n_frames == 0:
                 raise RecordingError(self._nothing_usable())
             return self.writer.finish(extra={"ros2": {**meta.extra["ros2"], **self.report()}})
         except BaseException:
-            if self.writer is not None:
-                self.writer.abort()
+            self.writer.abort()
             _rmdir_if_empty(path.parent)
             raise
 
@@ -199,11 +202,10 @@ class ImportRun:
         for topic, log_ns, raw in self.bag.messages(self.plan.topics):
             self.clock = max(self.clock, log_ns)
             step = self._push(topic, log_ns, raw)
-            if step == CROSSED:
-                waited = 0 if self._emit() else waited + 1
-            elif step == IMAGE:
+            made = step == CROSSED and self._emit()
+            if step == IMAGE:
                 self._flush(final=False)
-            waited += step != CROSSED
+            waited = 0 if made else waited + 1
             if waited >= STALL_CHECK_EVERY:  # also decides frames still waiting for images
                 waited = 0
                 self._stalled()
@@ -272,7 +274,6 @@ class ImportRun:
 
     def _flush(self, final: bool) -> None:
         """Write the frames whose image is decided (all of them at the end)."""
-        assert self.writer is not None
         image = self.image
         while self.pending:
             T, frame = self.pending[0]
@@ -280,8 +281,7 @@ class ImportRun:
                 break
             self.pending.popleft()
             raw = None if image is None else image.pick(T)
-            if raw is not None:
-                assert image is not None
+            if image is not None and raw is not None:
                 frame.image = image_rgb(self.read.image(image.topic, raw), self.image_size)
                 self.n_images += 1
             self.writer.write(frame)
@@ -352,7 +352,7 @@ class ImportRun:
         }
 
     def summary(self, path: Path, file: dict[str, Any]) -> dict[str, Any]:
-        assert self.writer is not None
+        """The import's result (see `import_bag`)."""
         n = self.writer.n_frames
         report = self.report()
         return {

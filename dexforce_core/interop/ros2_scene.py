@@ -20,7 +20,7 @@ from dexforce_core.constants import FRAME_HZ
 from dexforce_core.errors import ConfigError
 from dexforce_core.hand import HandCfg, build_hand_spec
 from dexforce_core.interop.hand_fk import HandFK
-from dexforce_core.interop.ros2_map import Ros2Map
+from dexforce_core.interop.ros2_map import ObjectMap, Ros2Map
 from dexforce_core.interop.ros2_plan import OBJECT_WINDOW_NS, Plan, Start
 from dexforce_core.recording import RecordingMeta
 from dexforce_core.tasks import TaskEnv
@@ -81,37 +81,36 @@ class Scene:
         if obj.init is not None:
             init = dict(obj.init)
         else:
-            R_o, p_o = self._object_pose(rmap, start)
+            R_o, p_o = self._object_pose(obj, rmap.palm_frame, start)
             R_palm, p_palm = fk.palm()
             init = task.init_from_pose(
                 p_palm + R_palm @ p_o, quat_from_mat(R_palm @ R_o), self.variant
             )
-        self._check(init)
+        self._check(self.env, init)
         return init
 
-    def _object_pose(self, rmap: Ros2Map, start: Start) -> tuple[np.ndarray, np.ndarray]:
-        obj = rmap.object
-        assert obj is not None
+    @staticmethod
+    def _object_pose(obj: ObjectMap, palm: str, start: Start) -> tuple[np.ndarray, np.ndarray]:
+        """The object's orientation (3, 3) and position (3,) m in the palm frame."""
         if obj.pos is not None:
             return mat_from_quat(np.array(obj.quat_wxyz)), np.array(obj.pos)
-        found = start.tf.lookup(rmap.palm_frame, str(obj.tf_frame), start.t0_ns, OBJECT_WINDOW_NS)
+        found = start.tf.lookup(palm, str(obj.tf_frame), start.t0_ns, OBJECT_WINDOW_NS)
         if found is None:
             raise ConfigError(
-                f"the object frame {obj.tf_frame!r} is not connected to {rmap.palm_frame!r} "
+                f"the object frame {obj.tf_frame!r} is not connected to {palm!r} "
                 f"in /tf within {OBJECT_WINDOW_NS / 1e9:g} s of the start"
             )
         return found
 
-    def _check(self, init: dict) -> None:
-        assert self.env is not None
-        keys = self.env.task.init_keys(self.variant)
+    def _check(self, env: TaskEnv, init: dict) -> None:
+        keys = env.task.init_keys(self.variant)
         if set(init) != set(keys):
             raise ConfigError(
                 f"object.init for {self.task} must have the keys {', '.join(keys)}; "
                 f"got {', '.join(init) or 'none'}"
             )
         try:
-            self.env.reset(init=init)
+            env.reset(init=init)
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise ConfigError(f"{self.task} cannot start from object.init {init}: {exc}") from None
 
