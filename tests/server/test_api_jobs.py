@@ -119,6 +119,10 @@ BAD_PARAMS = [
     ("train", {"task": "slide_cube", "epochs": 0}),
     ("train", {"task": "slide_cube"}),  # no Stage-2 recordings yet
     ("evaluate", {"run": "no-such-run"}),
+    ("import", {"upload": "import-0123", "preset": "wonik_ros2"}),  # nothing staged
+    ("import", {"upload": "../../etc", "preset": "wonik_ros2"}),
+    ("import", {"upload": "import-0123"}),  # no map, no preset
+    ("import", {"upload": "import-0123", "preset": "ur5"}),
     ("dance", {}),
 ]
 
@@ -143,5 +147,5 @@ def test_unknown_task_lists_the_known_ones(client) -> None:
 
 def test_job_kinds_are_listed_with_their_schemas(client) -> None:
     kinds = {k["name"]: k for k in client.get("/api/jobs/kinds").json()}
-    assert set(kinds) == {"collect", "replay", "sweep", "train", "evaluate"}
+    assert set(kinds) == {"collect", "replay", "sweep", "train", "evaluate", "import"}
     assert kinds["replay"]["params_schema"]["properties"]["k_f"]["maximum"] == 0.05

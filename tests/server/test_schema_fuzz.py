@@ -56,7 +56,7 @@ def test_no_generated_request_gets_a_server_error(tmp_path) -> None:
             if response.status_code >= 500:
                 failures.append((case.method, case.formatted_path, case.query, response.text[:300]))
             if (
-                operation.path == "/api/jobs"
+                operation.path in ("/api/jobs", "/api/recordings/import")
                 and case.method == "POST"
                 and response.status_code == 202
             ):
