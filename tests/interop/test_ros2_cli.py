@@ -35,5 +35,5 @@ def test_import_then_targets(short_mcap: Path, tmp_path: Path) -> None:
 def test_import_needs_a_map_or_a_preset(short_mcap: Path, tmp_path: Path) -> None:
     run = _dexforce("import", str(short_mcap), "--data-dir", str(tmp_path))
     assert run.returncode == 2
-    assert "give --map MAP.json or --preset (simlab_v4, wonik_ros2)" in run.stderr
+    assert "give --map MAP.json or --preset (wonik_ros2, simlab_v4)" in run.stderr
     assert list(tmp_path.iterdir()) == []
