@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "dexforce_core.commands.pipeline",
     "dexforce_core.commands.learn",
     "dexforce_core.commands.export",
+    "dexforce_core.commands.ros2",
     "dexforce_core.commands.bench",
 )
 

@@ -20,6 +20,8 @@ _NAME_RE = re.compile(NAME_PATTERN)
 POLICIES_DIR = "policies"
 EXPORTS_DIR = "exports"
 TMP_DIR = ".tmp"
+IMPORTS_DIR = "imports"
+"""Under TMP_DIR: uploaded ROS 2 bags waiting for their import job (`server.imports`)."""
 
 
 def check_name(kind: str, value: object, error: type[Exception] = ConfigError) -> str:
@@ -69,6 +71,12 @@ def export_dir(data_dir: Path, name: str) -> Path:
     """`<data_dir>/exports/<name>`, validated and confined (it may not exist)."""
     check_name("export name", name, NotFoundError)
     return confine(data_dir, data_dir / EXPORTS_DIR / name)
+
+
+def staged_import(data_dir: Path, name: str) -> Path:
+    """`<data_dir>/.tmp/imports/<name>.mcap`, validated and confined (it may not exist)."""
+    check_name("upload", name)
+    return confine(data_dir, data_dir / TMP_DIR / IMPORTS_DIR / f"{name}.mcap")
 
 
 def relative(data_dir: Path, path: Path | str) -> str | None:

@@ -13,6 +13,7 @@ BENCHES = {
     "tasks": "dexforce_core.bench.tasks",
     "learn": "dexforce_core.bench.learn",
     "export": "dexforce_core.bench.export",
+    "ros2": "dexforce_core.bench.ros2",
 }
 
 
