@@ -14,6 +14,7 @@ from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from dexforce_core.recording.meta import software_version
+from server.docs import install_docs
 from server.errors import install_error_handlers
 from server.routes import health, live, recordings, tasks
 from server.routes.jobs import jobs_router
@@ -50,10 +51,13 @@ def create_app(
         version=software_version(),
         description="Recordings, jobs (collect, replay, sweep, train, evaluate), live session.",
         lifespan=lifespan,
+        docs_url=None,  # served with local assets by install_docs
+        redoc_url=None,
     )
     app.state.services = services
     app.state.settings = settings
     install_error_handlers(app)
+    install_docs(app)
     for router in (
         health.router,
         tasks.router,
