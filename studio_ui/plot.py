@@ -8,6 +8,10 @@ uPlot draws aligned series over one x array and cannot take gaps from a binary a
 - the cursor is three extra samples at the current time, on a "cursor" series that
   stays below the visible range except for a vertical stroke there.
 
+Forces under NOISE_FLOOR_N are drawn as 0 (a tared sensor out of contact reads ~1e-15 N,
+which an auto-scaled axis would blow up into noise with ticks "0 ... 0"), and the force
+axis spans at least MIN_SPAN_N.
+
 `ForceChart` is built once per loaded playback (decimated to at most MAX_POINTS by
 max-per-bin, so force peaks survive) and yields the chart data for a cursor time and
 k_f; `live_chart` does the same for the rolling live window.
@@ -28,6 +32,10 @@ BAND_H = 0.035
 EVENT_COLOR = "rgba(245,135,25,0.55)"
 TRIM_COLOR = "rgba(120,120,120,0.35)"
 CURSOR_COLOR = "#f08c00"
+NOISE_FLOOR_N = 1e-3
+"""|f| below this is shown as 0 N."""
+MIN_SPAN_N = 0.5
+"""The force axis spans at least [0, MIN_SPAN_N] N."""
 
 
 def finger_color(name: str, alpha: float = 1.0) -> str:
@@ -41,6 +49,18 @@ def bins(t: np.ndarray, max_points: int = MAX_POINTS) -> np.ndarray:
     if len(t) <= max_points:
         return np.arange(len(t))
     return np.unique(np.linspace(0, len(t), max_points, endpoint=False).astype(int))
+
+
+def shown_force(fmag: np.ndarray) -> np.ndarray:
+    """|f| (N) as drawn: values under NOISE_FLOOR_N become 0."""
+    fmag = np.asarray(fmag, dtype=np.float64)
+    return np.where(fmag < NOISE_FLOOR_N, 0.0, fmag)
+
+
+def force_scale(fmag: np.ndarray) -> up.Scale:
+    """The force axis: from 0 to the peak plus a margin, at least MIN_SPAN_N."""
+    peak = float(np.max(fmag)) if np.size(fmag) else 0.0
+    return {"auto": False, "range": (0.0, max(MIN_SPAN_N, 1.1 * peak))}
 
 
 def bin_max(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
@@ -75,16 +95,19 @@ class ForceChart:
     def _add_forces(self, playback: Playback) -> None:
         """|f| per finger (primary solid, companion dashed), k_f |f| of Stage 1 (dotted)."""
         p, other, s1 = playback.primary, playback.companion, playback.stage1
-        fmag = bin_max(np.linalg.norm(p.arrays["f"], axis=-1), self._idx)
+        fmag = shown_force(bin_max(np.linalg.norm(p.arrays["f"], axis=-1), self._idx))
+        peaks = [fmag]
         for k, f in enumerate(self.fingers):
             self._add(_line(f"|f| {f} ({_stage(p)})", finger_color(f), 1.5, "N"), fmag[:, k])
         if other is not None and other.fingers == self.fingers:
-            omag = np.linalg.norm(other.arrays["f"], axis=-1)[_at(other, self.x)]
+            omag = shown_force(np.linalg.norm(other.arrays["f"], axis=-1)[_at(other, self.x)])
+            peaks.append(omag)
             for k, f in enumerate(self.fingers):
                 label, color = f"|f| {f} ({_stage(other)})", finger_color(f, 0.7)
                 self._add(_line(label, color, 1.2, "N", dash=(5, 4)), omag[:, k])
+        self._force_scale = force_scale(np.concatenate([m.ravel() for m in peaks]))
         if s1 is not None:
-            self._s1_mag = np.linalg.norm(s1.arrays["f"], axis=-1)[_at(s1, self.x)]
+            self._s1_mag = shown_force(np.linalg.norm(s1.arrays["f"], axis=-1)[_at(s1, self.x)])
             for f in self.fingers:
                 self._kf_cols.append(len(self._columns))
                 line = _line(f"k_f|f| {f} (mm)", finger_color(f, 0.8), 1.0, "mm", dash=(1, 3))
@@ -102,7 +125,7 @@ class ForceChart:
 
     @property
     def scales(self) -> dict[str, up.Scale]:
-        return chart_scales(self.t_range)
+        return chart_scales(self.t_range, self._force_scale)
 
     @property
     def axes(self) -> tuple[up.Axis, ...]:
@@ -130,13 +153,16 @@ class ForceChart:
         self._bands.append({"series": (hi, lo), "fill": fill})
 
 
-def chart_scales(t_range: tuple[float, float]) -> dict[str, up.Scale]:
+def chart_scales(
+    t_range: tuple[float, float], force: up.Scale | None = None
+) -> dict[str, up.Scale]:
+    """x over `t_range` s, the force axis `force` (default: [0, MIN_SPAN_N]), mm, bands."""
     return {
         "x": {
             "time": False,
             "range": (float(t_range[0]), float(max(t_range[1], t_range[0] + 1e-3))),
         },
-        "N": {"auto": True},
+        "N": force or force_scale(np.zeros(0)),
         "mm": {"auto": True},
         "band": {"auto": False, "range": (0.0, 1.0)},
     }
@@ -172,6 +198,7 @@ def live_chart(
     series: list[up.Series] = [{"label": "t (s)"}]
     cols: list[np.ndarray] = []
     bands: list[up.Band] = []
+    fmag = shown_force(fmag)
     for k, f in enumerate(fingers):
         series.append(_line(f"|f| {f}", finger_color(f), 1.5, "N"))
         cols.append(fmag[:, k])
@@ -182,7 +209,8 @@ def live_chart(
             cols.append(edge)
         bands.append({"series": (len(series) - 1, len(series) - 2), "fill": finger_color(f, 0.55)})
     end = float(t[-1]) if len(t) else 0.0
-    scales = chart_scales((max(0.0, end - window_s), max(end, window_s)))
+    in_window = fmag[t >= end - window_s] if len(t) else fmag
+    scales = chart_scales((max(0.0, end - window_s), max(end, window_s)), force_scale(in_window))
     return (t, *cols), tuple(series), tuple(bands), scales
 
 

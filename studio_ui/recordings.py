@@ -1,7 +1,10 @@
 """The recordings panel: filter the store by task, stage and label; pick one to load it.
 
 Lists come from `RecordingStore.list` (the same service as GET /api/recordings).
-Picking an entry in "Recording" loads it (a Stage-2 replay loads with its source).
+Picking an entry in "Recording" loads it (a Stage-2 replay loads with its source), and
+so does "Load": a dropdown sends nothing when the entry chosen is the one already shown
+(the only recording, or the one the studio selected), so the button is the way to load
+that one. `shown()` is what the current filter lists, for actions on the whole list.
 """
 
 from __future__ import annotations
@@ -39,10 +42,16 @@ class RecordingsPanel:
         self.stage = gui.add_dropdown("Stage", (ALL, *STAGES), initial_value=ALL)
         self.label = gui.add_dropdown("Label", (ALL, *LABELS), initial_value=ALL)
         self.pick = gui.add_dropdown("Recording", (NONE,), initial_value=NONE)
+        self.load_button = gui.add_button("Load", icon=viser.Icon.PLAYER_PLAY)
         self.refresh_button = gui.add_button("Refresh", icon=viser.Icon.REPEAT)
         self.summary = gui.add_markdown("")
         self._by_label: dict[str, tuple[str, str]] = {}
+        self._shown: list[RecordingInfo] = []
         self._wire()
+
+    def shown(self) -> list[RecordingInfo]:
+        """The recordings the current filters list (as of the last refresh)."""
+        return list(self._shown)
 
     def refresh(self, select: tuple[str, str] | None = None) -> list[RecordingInfo]:
         """Re-list with the current filters; `select` marks that recording as picked."""
@@ -53,7 +62,9 @@ class RecordingsPanel:
             )
         except DexForceError as exc:
             self.summary.content = f"⚠ {exc}"
+            self._shown = []
             return []
+        self._shown = infos
         self._by_label = {entry_label(i): (i.task, i.id) for i in infos}
         options = tuple(self._by_label) or (NONE,)
         chosen = next((k for k, v in self._by_label.items() if v == select), None)
@@ -73,12 +84,17 @@ class RecordingsPanel:
 
         @self.pick.on_update
         def _(event) -> None:
-            if event.client_id is None:  # set by refresh, not picked
-                return
-            ref = self._by_label.get(str(event.target.value))
-            if ref is None:
-                return
-            try:
-                self._on_load(*ref)
-            except DexForceError as exc:
-                self._on_error(str(exc))
+            if event.client_id is not None:  # picked by a user, not set by refresh
+                self.load_picked()
+
+        self.load_button.on_click(lambda _event: self.load_picked())
+
+    def load_picked(self) -> None:
+        """Load the recording the picker shows (nothing when it shows none)."""
+        ref = self._by_label.get(str(self.pick.value))
+        if ref is None:
+            return
+        try:
+            self._on_load(*ref)
+        except DexForceError as exc:
+            self._on_error(str(exc))

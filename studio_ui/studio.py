@@ -79,6 +79,7 @@ class Studio:
         self._last_chart = 0.0
         self._live_version = -1
         self._live_scene: SceneModel | None = None
+        self._live_state: tuple | None = None
         self.frames_drawn = 0
 
         server.gui.set_panel_label("DexForce Studio")
@@ -310,7 +311,17 @@ class Studio:
             force_at=frame.x_o,
             targets=force_informed_targets(frame.x_o, frame.f, k_f),
         )
-        chart_due = dirty or now - self._last_chart >= 1.0 / self.cfg.chart_hz
+        # A new state (paused, recorded...) is shown at once: the next snapshot may be a
+        # long way off (a paused sim publishes none).
+        state = (
+            snap.playing,
+            snap.script_running,
+            snap.recording_id,
+            snap.last_recording,
+            snap.error,
+        )
+        changed, self._live_state = state != self._live_state, state
+        chart_due = dirty or changed or now - self._last_chart >= 1.0 / self.cfg.chart_hz
         with self.server.atomic():
             self.scene.draw(view)
             self.live.show(snap)

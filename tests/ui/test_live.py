@@ -70,3 +70,17 @@ def test_scripted_operator_runs_and_records_a_demo(studio, probe):
         what="the outcome in the status line",
     )
     assert any(made[0].id in o for o in studio.recordings.pick.options)
+
+
+def test_pausing_says_paused_in_the_status_and_the_timeline(studio, probe):
+    live = studio.services.live
+    probe.set_gui(studio.live.task, TASK)
+    probe.click(studio.live.reset_button)
+    eventually(lambda: live.snapshot().task == TASK, what="reset")
+    for _ in range(3):  # the pause lands at a random point of the chart's 10 Hz cadence
+        probe.set_gui(studio.live.run_buttons, "▶ run")
+        eventually(lambda: "running" in studio.live.status.content, what="running")
+        live.pause()  # as POST /api/live/pause does
+        eventually(lambda: "paused" in studio.live.status.content, timeout=3, what="paused")
+        eventually(lambda: "paused" in studio.timeline.readout.content, timeout=3, what="header")
+        assert not live.snapshot().playing

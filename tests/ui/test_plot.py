@@ -47,3 +47,18 @@ def test_chart_bands_follow_contact_and_events(demo_dir):
             assert on.any() and lift.max() == pytest.approx(BAND_H)
         if labels[hi] == "annotations":
             assert np.all((data[0][on] >= 1.0) & (data[0][on] <= 2.0)) and on.any()
+
+
+def test_live_forces_below_the_noise_floor_read_zero_on_a_minimum_span():
+    from studio_ui.plot import MIN_SPAN_N, live_chart
+
+    t = np.arange(50) / 60.0
+    fmag = np.full((50, 2), 1e-15)  # what the tared sensor reads once contact ends
+    fmag[:10, 0] = 2.5
+    contact = np.zeros((50, 2), dtype=bool)
+    data, series, _, scales = live_chart(("ff", "th"), t[10:], fmag[10:], contact[10:], 10.0)
+    assert np.all(data[1] == 0.0) and np.all(data[2] == 0.0)
+    lo, hi = scales["N"]["range"]
+    assert lo == 0.0 and hi >= MIN_SPAN_N
+    data, _, _, scales = live_chart(("ff", "th"), t, fmag, contact, 10.0)
+    assert data[1][0] == 2.5 and scales["N"]["range"][1] >= 2.5  # a real force fits
