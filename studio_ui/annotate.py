@@ -1,20 +1,27 @@
 """Annotate the loaded recording: outcome label, notes, trim range; saved into the file.
 
 The trim range is set from the timeline ("start here" / "end here" take the current
-time) or typed. "Save into recording" calls `RecordingStore.annotate`, which rewrites
+time) or typed, in s to 2 decimals (a recording's own span is shown widened to whole
+hundredths, so saving it untouched keeps every frame). The form is checked with the
+REST request model (`AnnotateIn`) before anything is written, and saves what it
+shows. "Save into recording" calls `RecordingStore.annotate`, which rewrites
 the MCAP atomically (labels in the metadata and as /events), then the studio reloads
 the recording so the timeline shows the new trim band.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import viser
+from pydantic import TypeAdapter, ValidationError
 
-from dexforce_core.errors import DexForceError
+from dexforce_core.errors import ConfigError, DexForceError
 from dexforce_core.recording import OUTCOMES
+from server.schemas import AnnotateIn, Seconds
 from server.store import RecordingStore
+from studio_ui.fields import CheckedField, show_seconds, validation_message
 from studio_ui.tracks import Track
 
 UNLABELLED = "unlabelled"
@@ -35,8 +42,9 @@ class AnnotatePanel:
         self.target = gui.add_markdown("Load a recording to annotate it.")
         self.label = gui.add_dropdown("Outcome", (UNLABELLED, *OUTCOMES), initial_value=UNLABELLED)
         self.notes = gui.add_text("Notes", "")
-        self.trim_start = gui.add_number("Trim start (s)", 0.0, min=0.0, step=1.0 / 30.0)
-        self.trim_end = gui.add_number("Trim end (s)", 0.0, min=0.0, step=1.0 / 30.0)
+        seconds = TypeAdapter(Seconds)
+        self.trim_start = CheckedField(server, "Trim start (s)", 0.0, seconds, fmt=show_seconds)
+        self.trim_end = CheckedField(server, "Trim end (s)", 0.0, seconds, fmt=show_seconds)
         self.trim_buttons = gui.add_button_group("Trim from timeline", ("start here", "end here"))
         self.save_button = gui.add_button("Save into recording", icon=viser.Icon.PENCIL)
         self.status = gui.add_markdown("")
@@ -51,8 +59,9 @@ class AnnotatePanel:
         self.target.content = f"Annotating **{track.name}**"
         self.label.value = meta.success or UNLABELLED  # type: ignore[misc]
         self.notes.value = str(meta.extra.get("notes", ""))  # type: ignore[misc]
-        trim = track.reader.trim or (float(track.t[0]), float(track.t[-1]))
-        self.trim_start.value, self.trim_end.value = trim  # type: ignore[misc]
+        t0, t1 = track.reader.trim or (float(track.t[0]), float(track.t[-1]))
+        self.trim_start.set(math.floor(t0 * 100 + 1e-6) / 100)  # widened: keeps every frame
+        self.trim_end.set(math.ceil(t1 * 100 - 1e-6) / 100)
         self.status.content = ""
 
     def save(self) -> None:
@@ -62,14 +71,11 @@ class AnnotatePanel:
             return
         label = str(self.label.value)
         success = next((o for o in OUTCOMES if o == label), None)  # None: unlabelled
-        trim = (float(self.trim_start.value), float(self.trim_end.value))
         try:
+            trim = (self.trim_start.value(), self.trim_end.value())
+            form = _checked(success, str(self.notes.value), trim)
             self.store.annotate(
-                track.task,
-                track.id,
-                success=success,
-                notes=str(self.notes.value),
-                trim=trim,
+                track.task, track.id, success=form.success, notes=form.notes, trim=form.trim
             )
         except DexForceError as exc:
             self.status.content = f"⚠ {exc}"
@@ -85,7 +91,13 @@ class AnnotatePanel:
             t = self.c.current_time()
             if t is None:
                 return
-            if event.target.value == "start here":
-                self.trim_start.value = round(t, 4)  # type: ignore[misc]
-            else:
-                self.trim_end.value = round(t, 4)  # type: ignore[misc]
+            field = self.trim_start if event.target.value == "start here" else self.trim_end
+            field.set(round(t, 2))
+
+
+def _checked(success: str | None, notes: str, trim: tuple[float, float]) -> AnnotateIn:
+    """The form as the REST request model (PUT .../annotations); ConfigError with reasons."""
+    try:
+        return AnnotateIn.model_validate({"success": success, "notes": notes, "trim": trim})
+    except ValidationError as exc:
+        raise ConfigError(validation_message(exc)) from None

@@ -24,6 +24,8 @@ import viser
 from dexforce_core.errors import DexForceError
 from dexforce_core.tasks import task_names
 from server.live import LiveSession, LiveSnapshot
+from server.schemas import LiveResetIn
+from studio_ui.fields import CheckedField, field_adapter
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +49,7 @@ class LivePanel:
         gui = server.gui
         tasks = task_names() or ("none",)
         self.task = gui.add_dropdown("Task", tasks, initial_value=tasks[0])
-        self.seed = gui.add_number("Seed", 0, min=0, max=2**31 - 1, step=1)
+        self.seed = CheckedField(server, "Seed", 0, field_adapter(LiveResetIn, "seed"))
         self.reset_button = gui.add_button("Reset", icon=viser.Icon.REPEAT)
         self.run_buttons = gui.add_button_group("Sim", ("▶ run", "pause"))
         self.record_buttons = gui.add_button_group("Recording", ("● record", "■ stop"))
@@ -70,7 +72,7 @@ class LivePanel:
 
     def reset(self, task: str | None = None, seed: int | None = None) -> LiveSnapshot:
         task = task or str(self.task.value)
-        seed = int(self.seed.value if seed is None else seed)
+        seed = int(self.seed.value() if seed is None else seed)
         snap = self.live.reset(task, seed)
         goals = snap.operator_goals or {}
         with self._lock:

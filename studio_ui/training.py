@@ -24,9 +24,10 @@ import viser.uplot as up
 from dexforce_core.errors import DexForceError
 from dexforce_core.recording import OUTCOMES
 from dexforce_core.tasks import task_names
-from server.job_kinds import TrainParams
+from server.job_kinds import EvaluateParams, TrainParams
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
+from studio_ui.fields import CheckedField, field_adapter
 from studio_ui.jobs_view import JobProgress, watch
 
 LOSS_RE = re.compile(r"\bloss\b[\s=:]*([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)")
@@ -77,14 +78,16 @@ class TrainingPanel:
             bool(TrainParams.model_fields["goal"].default),
             hint="state observations include the task's goal marker, as the wrist image does",
         )
-        self.epochs = gui.add_number("Epochs", 100, min=1, max=100_000, step=1)
+        self.epochs = CheckedField(server, "Epochs", 100, field_adapter(TrainParams, "epochs"))
         self.train_buttons = gui.add_button_group("Training", ("train", "cancel"))
         self.train_progress = JobProgress(server)
         self._loss_folder = gui.add_folder("Loss", visible=False)
         self.loss_chart: viser.GuiUplotHandle | None = None
         with gui.add_folder("Evaluate"):
             self.run_name = gui.add_text("Policy run", "")
-            self.n_rollouts = gui.add_number("Rollouts", 30, min=1, max=1000, step=1)
+            self.n_rollouts = CheckedField(
+                server, "Rollouts", 30, field_adapter(EvaluateParams, "n")
+            )
             self.eval_button = gui.add_button("Evaluate", icon=viser.Icon.CHART_LINE)
             self.eval_progress = JobProgress(server)
             self.eval_result = gui.add_markdown("")
@@ -98,15 +101,15 @@ class TrainingPanel:
 
     def train(self) -> JobRecord | None:
         run = f"{self.task.value}-{self.observation.value}-{uuid.uuid4().hex[:8]}"
-        params = {
-            "task": str(self.task.value),
-            "observation": str(self.observation.value),
-            "action": str(self.action.value),
-            "epochs": int(self.epochs.value),
-            "goal": bool(self.goal.value),
-            "run": run,
-        }
         try:
+            params = {
+                "task": str(self.task.value),
+                "observation": str(self.observation.value),
+                "action": str(self.action.value),
+                "epochs": self.epochs.value(),
+                "goal": bool(self.goal.value),
+                "run": run,
+            }
             job = self.jobs.submit("train", params)
         except DexForceError as exc:
             self.train_progress.fail(str(exc))
@@ -157,8 +160,8 @@ class TrainingPanel:
     # -- evaluate ----------------------------------------------------------------------
 
     def evaluate(self) -> JobRecord | None:
-        params = {"run": str(self.run_name.value), "n": int(self.n_rollouts.value)}
         try:
+            params = {"run": str(self.run_name.value), "n": self.n_rollouts.value()}
             job = self.jobs.submit("evaluate", params)
         except DexForceError as exc:
             self.eval_progress.fail(str(exc))

@@ -1,7 +1,9 @@
 """k_f and Stage 2: the k_f slider + number, "Run Stage 2" and "Sweep k_f".
 
-- k_f (m/N): a slider over the useful range and a number input over the allowed one,
-  kept equal; every change goes to the studio, which redraws the targets and the plot.
+- k_f (m/N): a slider and an exact field over the allowed range, kept equal; the
+  field is checked by the replay job's own k_f validator (a bad value is shown with
+  its message and changes nothing); every valid change goes to the studio, which
+  redraws the targets and the plot. Stage 2 and the sweep use the value shown.
 - "Run Stage 2" submits a `replay` job of the loaded Stage-1 demo with the current
   k_f; when it succeeds the outcome is shown and the replay is loaded together with
   its source, so both play on one timeline.
@@ -19,12 +21,13 @@ import viser.uplot as up
 
 from dexforce_core.control import K_F_DEFAULT, K_F_RANGE
 from dexforce_core.errors import DexForceError
+from server.job_kinds import ReplayParams
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
+from studio_ui.fields import CheckedField, field_adapter
 from studio_ui.jobs_view import JobProgress, watch
 from studio_ui.tracks import Track
 
-SLIDER_MAX = 0.02
 K_F_STEP = 0.0001
 SCORE = {"success": 1.0, "partial": 0.5, "failure": 0.0}
 
@@ -43,9 +46,9 @@ class TuningPanel:
         self.server, self.jobs, self.c = server, jobs, c
         gui = server.gui
         gui.add_markdown("Force-informed targets **x_f = x_o + k_f f**.")
-        self.k_f_slider = gui.add_slider("k_f (m/N)", 0.0, SLIDER_MAX, K_F_STEP, K_F_DEFAULT)
-        self.k_f_number = gui.add_number(
-            "k_f exact", K_F_DEFAULT, min=K_F_RANGE[0], max=K_F_RANGE[1], step=K_F_STEP
+        self.k_f_slider = gui.add_slider("k_f (m/N)", *K_F_RANGE, K_F_STEP, K_F_DEFAULT)
+        self.k_f_field = CheckedField(
+            server, "k_f exact (m/N)", K_F_DEFAULT, field_adapter(ReplayParams, "k_f")
         )
         with gui.add_folder("Stage 2 replay"):
             self.replay_button = gui.add_button("Run Stage 2", icon=viser.Icon.PLAYER_PLAY)
@@ -60,18 +63,21 @@ class TuningPanel:
 
     @property
     def k_f(self) -> float:
-        return float(self.k_f_number.value)
+        """The k_f shown (m/N); ConfigError when the field holds an invalid value."""
+        return float(self.k_f_field.value())
 
     def _wire(self) -> None:
         @self.k_f_slider.on_update
         def _(event) -> None:
             if event.client_id is not None:
-                self._set_k_f(float(event.target.value))
+                k_f = round(float(event.target.value), 6)
+                self.k_f_field.set(k_f)
+                self.c.set_k_f(k_f)
 
-        @self.k_f_number.on_update
-        def _(event) -> None:
-            if event.client_id is not None:
-                self._set_k_f(float(event.target.value))
+        @self.k_f_field.on_valid
+        def _(k_f: float) -> None:
+            self.k_f_slider.value = k_f  # type: ignore[misc]
+            self.c.set_k_f(k_f)
 
         @self.replay_button.on_click
         def _(_event) -> None:
@@ -81,12 +87,6 @@ class TuningPanel:
         def _(_event) -> None:
             self.run_sweep()
 
-    def _set_k_f(self, k_f: float) -> None:
-        k_f = float(np.clip(k_f, *K_F_RANGE))
-        self.k_f_number.value = k_f  # type: ignore[misc]
-        self.k_f_slider.value = min(k_f, SLIDER_MAX)  # type: ignore[misc]
-        self.c.set_k_f(k_f)
-
     # -- replay ------------------------------------------------------------------------
 
     def run_stage2(self) -> JobRecord | None:
@@ -95,8 +95,8 @@ class TuningPanel:
         if demo is None:
             self.replay_progress.fail("Load a Stage-1 (kinesthetic) recording to replay it.")
             return None
-        params = {"recording": {"task": demo.task, "id": demo.id}, "k_f": self.k_f}
         try:
+            params = {"recording": {"task": demo.task, "id": demo.id}, "k_f": self.k_f}
             job = self.jobs.submit("replay", params)
         except DexForceError as exc:
             self.replay_progress.fail(str(exc))

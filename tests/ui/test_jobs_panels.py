@@ -12,7 +12,7 @@ from studio_ui.tuning import TuningPanel
 
 def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
     studio.load_recording(TASK, DEMO)
-    probe.set_gui(studio.tuning.k_f_number, 0.005)
+    probe.set_gui(studio.tuning.k_f_field.input, "0.005")
     eventually(lambda: studio.k_f == 0.005, what="k_f")
     probe.click(studio.tuning.replay_button)
     pb = eventually(
@@ -72,7 +72,7 @@ def test_train_panel_shows_loss_eta_and_the_failure(studio_factory):
     kinds.register(FAILING_TRAIN)
     studio = studio_factory(kinds)
     panel = studio.training
-    panel.epochs.value = 4
+    panel.epochs.set(4)
     panel.goal.value = False
     job = panel.train()
     assert job.params["epochs"] == 4 and job.params["goal"] is False  # the form's values

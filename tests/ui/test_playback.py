@@ -65,7 +65,7 @@ def test_k_f_moves_targets_and_the_plot(studio, probe):
         ),
         what="targets at k_f = 0.01",
     )
-    assert studio.tuning.k_f_number.value == pytest.approx(0.01)  # the number follows
+    assert studio.tuning.k_f_field.input.value == "0.01"  # the exact field follows
     kf_col = next(k for k, s in enumerate(studio.timeline.chart.series) if "k_f|f|" in s["label"])
     data = studio.timeline.chart.data
     fmag = np.linalg.norm(a["f"][:, 0], axis=-1)
@@ -94,8 +94,8 @@ def test_annotation_is_saved_into_the_recording(studio, probe):
     probe.set_gui(studio.timeline.slider, 1.0)
     eventually(lambda: studio.playback.t == pytest.approx(1.0), what="seek")
     probe.set_gui(panel.trim_buttons, "start here")
-    eventually(lambda: panel.trim_start.value == pytest.approx(1.0), what="trim start")
-    panel.trim_end.value = 4.0
+    eventually(lambda: panel.trim_start.input.value == "1.00", what="trim start")
+    panel.trim_end.set(4.0)
     panel.label.value = "partial"
     panel.notes.value = "slipped at the end"
     panel.save()
