@@ -26,7 +26,7 @@ log = logging.getLogger(__name__)
 def field_adapter(model: type[BaseModel], name: str) -> TypeAdapter:
     """A validator of one field of `model`: its type with its constraints and validators."""
     info = model.model_fields[name]
-    return TypeAdapter(Annotated[info.annotation, info])
+    return TypeAdapter(Annotated[info.annotation, info])  # type: ignore[arg-type]
 
 
 def validation_message(exc: ValidationError) -> str:
