@@ -33,6 +33,7 @@ from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
 from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
+from dexforce_core.policy_runs import has_checkpoint
 from server.paths import NAME_PATTERN, existing_recording, policy_dir
 
 log = logging.getLogger(__name__)
@@ -247,6 +248,11 @@ def _evaluate(p: EvaluateParams, ctx: JobContext) -> dict[str, Any]:
         raise ConfigError(str(exc)) from None
     if not checkpoint.is_dir():
         raise ConfigError(f"no policy run {p.run!r} under policies/")
+    if not has_checkpoint(checkpoint):
+        raise ConfigError(
+            f"policy run {p.run!r} has no checkpoint (its training ended before the first "
+            "one); evaluate a run listed by the Train tab"
+        )
     return {
         "checkpoint": checkpoint,
         "out_dir": ctx.data_dir,

@@ -4,11 +4,14 @@
 follows a job in a daemon thread, calling back on every change and once at its end.
 A job that fails shows its message in the status line as it is (for example
 "train ... is not available in this installation" while a job kind is not built yet).
+There is one ETA: the job's own (`eta_s=S` in its progress message, as training reports
+it from its step rate) when it gives one, else extrapolated from its progress.
 """
 
 from __future__ import annotations
 
 import logging
+import re
 import threading
 import time
 from collections.abc import Callable
@@ -22,6 +25,7 @@ from server.jobs import JobRunner
 log = logging.getLogger(__name__)
 
 POLL_S = 0.25
+ETA_RE = re.compile(r"\s*\beta_s=(\d+(?:\.\d*)?)")
 Color = Literal["green", "red", "gray", "orange"]
 STATE_COLORS: dict[str, Color] = {
     "succeeded": "green",
@@ -32,24 +36,32 @@ STATE_COLORS: dict[str, Color] = {
 
 
 def eta_s(job: JobRecord, now: float | None = None) -> float | None:
-    """Seconds left by linear extrapolation of progress since the job started, or None."""
-    if job.state != "running" or job.started is None or job.progress < 0.02:
+    """Seconds left: the job's own estimate (`eta_s=` in its message), else a linear
+    extrapolation of its progress since it started; None while unknown."""
+    if job.state != "running":
+        return None
+    reported = ETA_RE.search(job.message or "")
+    if reported:
+        return float(reported.group(1))
+    if job.started is None or job.progress < 0.02:
         return None
     elapsed = (time.time() if now is None else now) - job.started
     return max(0.0, elapsed * (1.0 - job.progress) / job.progress)
 
 
-def status_text(job: JobRecord) -> str:
-    """One markdown line: kind, state, percent, ETA and the job's message."""
+def status_text(job: JobRecord, now: float | None = None) -> str:
+    """One markdown line: kind, state, percent, ETA, then the job's message (without
+    its `eta_s=`, shown once as the ETA)."""
     parts = [f"**{job.kind}** {job.state}"]
     if job.state == "running":
         parts.append(f"{job.progress * 100:.0f}%")
-        eta = eta_s(job)
+        eta = eta_s(job, now)
         if eta is not None:
             parts.append(f"ETA {format_duration(eta)}")
     text = " · ".join(parts)
-    if job.message:
-        text += f"  \n{'⚠ ' if job.state == 'failed' else ''}{job.message}"
+    message = ETA_RE.sub("", job.message or "")
+    if message:
+        text += f"  \n{'⚠ ' if job.state == 'failed' else ''}{message}"
     return text
 
 

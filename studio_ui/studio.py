@@ -103,7 +103,7 @@ class Studio:
         with tabs.add_tab("Annotate", viser.Icon.TAG):
             self.annotate = AnnotatePanel(self.server, s.store, self)
         with tabs.add_tab("Train", viser.Icon.BRAIN):
-            self.training = TrainingPanel(self.server, s.jobs, self.load_recording)
+            self.training = TrainingPanel(self.server, s.jobs, s.store, self.load_recording)
         with tabs.add_tab("View", viser.Icon.EYE):
             self.scene.add_gui(self.wake)
         self.timeline = TimelinePanel(self.server, self)

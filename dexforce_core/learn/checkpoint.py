@@ -29,9 +29,8 @@ from dexforce_core.learn.config_json import from_json_dict, to_json_dict
 from dexforce_core.learn.ema import Ema
 from dexforce_core.learn.normalizer import MinMaxNormalizer
 from dexforce_core.learn.policy import DiffusionPolicy, DiffusionPolicyCfg
+from dexforce_core.policy_runs import CONFIG_FILE, WEIGHTS_FILE
 
-CONFIG_FILE = "config.json"
-WEIGHTS_FILE = "model.safetensors"
 FORMAT = "dexforce-diffusion-policy/1"
 
 

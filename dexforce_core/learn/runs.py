@@ -24,6 +24,7 @@ from dexforce_core.learn.policy import DiffusionPolicyCfg
 from dexforce_core.learn.rollout import policy_rollout
 from dexforce_core.learn.train import TrainCfg, train
 from dexforce_core.pipeline.files import write_episode
+from dexforce_core.policy_runs import RUN_FILE
 from dexforce_core.recording import read_meta
 from dexforce_core.recording.paths import new_recording_file
 from dexforce_core.tasks import TaskEnv
@@ -31,7 +32,6 @@ from dexforce_core.validate import check_int, choice
 
 Progress = Callable[[float, str], None]
 EVAL_SEED0 = 10_000  # evaluation configurations are disjoint from demo seeds 0..N
-RUN_FILE = "run.json"
 
 
 def _noop(fraction: float, message: str) -> None:

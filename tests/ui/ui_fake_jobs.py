@@ -22,3 +22,15 @@ def _train(p: BaseModel, ctx) -> dict:
 
 
 FAILING_TRAIN = JobKind("train", TrainParams, "ui_fake_jobs:train_then_fail", _train)
+
+
+def train_slowly(epochs: int, progress) -> dict:
+    """Report loss `epochs / 1000 / epoch` for `epochs` epochs, 0.1 s each (a job whose
+    losses say which job reported them)."""
+    for epoch in range(1, epochs + 1):
+        time.sleep(0.1)
+        progress(epoch / epochs, f"epoch={epoch}/{epochs} loss={epochs / 1000 / epoch:.6f} eta_s=7")
+    return {"epochs": epochs}
+
+
+SLOW_TRAIN = JobKind("train", TrainParams, "ui_fake_jobs:train_slowly", _train)
