@@ -10,7 +10,7 @@ Keyword arguments each built-in kind passes (every function also gets `progress`
 store lists them):
 - collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir, variant)`
 - replay   `dexforce_core.pipeline:replay(recording, out_dir, k_f, targets, images)`
-- sweep    `dexforce_core.pipeline:sweep(recording, workers)`
+- sweep    `dexforce_core.pipeline:sweep(recording, workers, step)`
 - train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
            epochs, seed, resume, size, batch_size, goal)`: recordings = Stage-2 paths,
            out_dir = policies/<run>
@@ -33,6 +33,7 @@ from dexforce_core.constants import K_F_DEFAULT
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
 from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
+from dexforce_core.pipeline.sweep import K_F_STEP as K_F_SWEEP_STEP
 from dexforce_core.policy_runs import has_checkpoint
 from server.paths import NAME_PATTERN, existing_recording, policy_dir
 
@@ -119,6 +120,10 @@ class SweepParams(_Params):
 
     recording: RecordingRef
     workers: int | None = Field(None, ge=1, le=256)
+    step: float = Field(
+        K_F_SWEEP_STEP, ge=1e-5, le=0.01, allow_inf_nan=False,
+        description="m/N between replayed k_f values (the paper's 0.0001; coarser is quicker)",
+    )  # fmt: skip
 
 
 class TrainParams(_Params):
@@ -220,7 +225,11 @@ def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
 
 
 def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
-    return {"recording": _recording(ctx.data_dir, p.recording), "workers": p.workers}
+    return {
+        "recording": _recording(ctx.data_dir, p.recording),
+        "workers": p.workers,
+        "step": p.step,
+    }
 
 
 def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:

@@ -133,6 +133,7 @@ class Studio:
             self.playback, self.mode, self._fresh = playback, "recording", True
         self._pause_live()
         self.annotate.show_track(primary)
+        self.training.follow_task(task)  # the dataset is the loaded recording's task
         self.recordings.refresh(select=(task, rec_id))
         self.loop.wake()
         log.info(

@@ -7,8 +7,12 @@
 - "Run Stage 2" submits a `replay` job of the loaded Stage-1 demo with the current
   k_f; when it succeeds the outcome is shown and the replay is loaded together with
   its source, so both play on one timeline.
-- "Sweep k_f" submits a `sweep` job and plots each trial's outcome against k_f with
-  the permissible range it found.
+- "with wrist images" makes Stage 2 record the wrist camera (what rgb policies need);
+  `images` is the choice, for any replay started from this tab.
+- "Sweep k_f" submits a `sweep` job (at the step shown: the paper's 0.0001 m/N, or
+  coarser for a quick look) and plots each trial's outcome against k_f -- the y axis
+  reads success / partial / failure -- with the permissible range it found shaded
+  and a vertical marker at the current k_f, which follows the slider.
 """
 
 from __future__ import annotations
@@ -21,15 +25,43 @@ import viser.uplot as up
 
 from dexforce_core.control import K_F_DEFAULT, K_F_RANGE
 from dexforce_core.errors import DexForceError
-from server.job_kinds import ReplayParams
+from server.job_kinds import ReplayParams, SweepParams
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
 from studio_ui.fields import CheckedField, field_adapter
 from studio_ui.jobs_view import JobProgress, watch
+from studio_ui.plot import CURSOR_COLOR, with_cursor
 from studio_ui.tracks import Track
 
 K_F_STEP = 0.0001
 SCORE = {"success": 1.0, "partial": 0.5, "failure": 0.0}
+MARKER_COL = 4  # the current-k_f marker's column in `sweep_data`
+SWEEP_SERIES: tuple[up.Series, ...] = (
+    {"label": "k_f (m/N)"},
+    {"label": "outcome", "stroke": "#2f6fe4", "width": 1.5, "points": {"show": True, "size": 5}},
+    {"label": "range lo", "stroke": "transparent", "width": 0},
+    {"label": "permissible", "stroke": "transparent", "width": 0},
+    {"label": "current k_f", "stroke": CURSOR_COLOR, "width": 2.0, "scale": "marker"},
+)
+SWEEP_AXES: tuple[up.Axis, ...] = (
+    {"label": "k_f (m/N)"},
+    {"label": "outcome", "splits": (0.0, 0.5, 1.0), "values": ("failure", "partial", "success"),
+     "size": 62},
+)  # fmt: skip
+
+
+def sweep_data(
+    trials: list, k_min: float | None, k_max: float | None, k_f: float
+) -> tuple[np.ndarray, ...]:
+    """Chart columns: k_f, outcome score (SCORE), the range band's two edges, and the
+    marker at `k_f` (a vertical stroke on its own 0-1 scale, hidden below it elsewhere)."""
+    rows = sorted(trials, key=lambda r: r[0])
+    x = np.array([float(r[0]) for r in rows])
+    score = np.array([SCORE.get(r[1], 0.0) for r in rows])
+    hi = k_max if k_max is not None else -1.0
+    inside = ((x >= (k_min or 0.0)) & (x <= hi)).astype(float)
+    cols = [score, np.zeros(len(x)), inside, np.full(len(x), -1.0)]
+    return with_cursor(x, cols, MARKER_COL - 1, k_f)
 
 
 class TuningController(Protocol):
@@ -51,14 +83,23 @@ class TuningPanel:
             server, "k_f exact (m/N)", K_F_DEFAULT, field_adapter(ReplayParams, "k_f")
         )
         with gui.add_folder("Stage 2 replay"):
+            self.images = gui.add_checkbox(
+                "with wrist images", False, hint="record the wrist camera (rgb policies need it)"
+            )
             self.replay_button = gui.add_button("Run Stage 2", icon=viser.Icon.PLAYER_PLAY)
             self.replay_progress = JobProgress(server)
         with gui.add_folder("k_f sensitivity"):
+            self.sweep_step = CheckedField(
+                server, "Sweep step (m/N)", SweepParams.model_fields["step"].default,
+                field_adapter(SweepParams, "step"),
+                hint="0.0001 is the paper's; 0.002 gives a coarse range in a fraction of the time",
+            )  # fmt: skip
             self.sweep_button = gui.add_button("Sweep k_f", icon=viser.Icon.ADJUSTMENTS_HORIZONTAL)
             self.sweep_progress = JobProgress(server)
             self.sweep_result = gui.add_markdown("")
             self.sweep_chart: viser.GuiUplotHandle | None = None
             self._sweep_folder = gui.add_folder("Sweep plot", visible=False)
+        self._sweep: dict | None = None
         self._wire()
 
     @property
@@ -72,12 +113,12 @@ class TuningPanel:
             if event.client_id is not None:
                 k_f = round(float(event.target.value), 6)
                 self.k_f_field.set(k_f)
-                self.c.set_k_f(k_f)
+                self._k_f_changed(k_f)
 
         @self.k_f_field.on_valid
         def _(k_f: float) -> None:
             self.k_f_slider.value = k_f  # type: ignore[misc]
-            self.c.set_k_f(k_f)
+            self._k_f_changed(k_f)
 
         @self.replay_button.on_click
         def _(_event) -> None:
@@ -86,6 +127,12 @@ class TuningPanel:
         @self.sweep_button.on_click
         def _(_event) -> None:
             self.run_sweep()
+
+    def _k_f_changed(self, k_f: float) -> None:
+        self.c.set_k_f(k_f)
+        sweep, chart = self._sweep, self.sweep_chart
+        if sweep is not None and chart is not None:
+            chart.data = sweep_data(sweep["trials"], sweep["k_min"], sweep["k_max"], k_f)
 
     # -- replay ------------------------------------------------------------------------
 
@@ -96,7 +143,8 @@ class TuningPanel:
             self.replay_progress.fail("Load a Stage-1 (kinesthetic) recording to replay it.")
             return None
         try:
-            params = {"recording": {"task": demo.task, "id": demo.id}, "k_f": self.k_f}
+            ref = {"task": demo.task, "id": demo.id}
+            params = {"recording": ref, "k_f": self.k_f, "images": bool(self.images.value)}
             job = self.jobs.submit("replay", params)
         except DexForceError as exc:
             self.replay_progress.fail(str(exc))
@@ -126,7 +174,8 @@ class TuningPanel:
             self.sweep_progress.fail("Load a Stage-1 (kinesthetic) recording to sweep k_f on it.")
             return None
         try:
-            job = self.jobs.submit("sweep", {"recording": {"task": demo.task, "id": demo.id}})
+            ref = {"task": demo.task, "id": demo.id}
+            job = self.jobs.submit("sweep", {"recording": ref, "step": self.sweep_step.value()})
         except DexForceError as exc:
             self.sweep_progress.fail(str(exc))
             return None
@@ -141,32 +190,28 @@ class TuningPanel:
         self.show_sweep(job.result)
 
     def show_sweep(self, result: dict) -> None:
-        """Plot a sweep result: outcome score per k_f and the permissible range."""
+        """Plot a sweep result: outcome per k_f, the permissible range, the current k_f."""
         k_min, k_max = result.get("k_min"), result.get("k_max")
         if k_max is None:
             self.sweep_result.content = "**No permissible k_f**: the default 0.0045 already fails."
         else:
-            self.sweep_result.content = f"**Permissible k_f: [{k_min:g}, {k_max:g}] m/N**"
-        trials = sorted(result.get("trials", []), key=lambda r: r[0])
+            self.sweep_result.content = f"**Permissible k_f: [{k_min:.4f}, {k_max:.4f}] m/N**"
+        trials = result.get("trials", [])
         if not trials:
             return
-        x = np.array([float(r[0]) for r in trials])
-        score = np.array([SCORE.get(r[1], 0.0) for r in trials])
-        inside = ((x >= (k_min or 0)) & (x <= (k_max if k_max is not None else -1))).astype(float)
-        data = (x, score, np.zeros(len(x)), inside)
-        series: tuple[up.Series, ...] = (
-            {"label": "k_f (m/N)"},
-            {"label": "outcome (1 success, 0.5 partial, 0 failure)", "stroke": "#2f6fe4",
-             "width": 1.5, "points": {"show": True, "size": 5}},
-            {"label": "range lo", "stroke": "transparent", "width": 0},
-            {"label": "permissible", "stroke": "transparent", "width": 0},
-        )  # fmt: skip
+        self._sweep = {"trials": trials, "k_min": k_min, "k_max": k_max}
+        try:
+            k_f = self.k_f
+        except DexForceError:
+            k_f = K_F_DEFAULT
         bands: tuple[up.Band, ...] = ({"series": (3, 2), "fill": "rgba(40,185,95,0.25)"},)
         if self.sweep_chart is not None:
             self.sweep_chart.remove()
         self._sweep_folder.visible = True
         with self._sweep_folder:
             self.sweep_chart = self.server.gui.add_uplot(
-                data, series, bands=bands, legend={"show": False}, height=150, aspect=2.0,
-                scales={"x": {"time": False}, "y": {"auto": False, "range": (-0.05, 1.05)}},
+                sweep_data(trials, k_min, k_max, k_f), SWEEP_SERIES, bands=bands,
+                axes=SWEEP_AXES, legend={"show": False}, height=170, aspect=1.8,
+                scales={"x": {"time": False}, "y": {"auto": False, "range": (-0.08, 1.08)},
+                        "marker": {"auto": False, "range": (0.0, 1.0)}},
             )  # fmt: skip

@@ -4,6 +4,11 @@ From k_f = 0.0045, step 0.0001 down and up until a replay fails (upper cap 0.025
 the permissible range is the contiguous run of successful replays around 0.0045.
 Replays run in worker processes in batches; a batch may replay values past the first
 failure, but the range is read in order, so it never depends on the number of workers.
+
+Progress is the share of replays done out of those that may still run: the whole grid
+both ways at first, less what a walk leaves out when it stops at a failure. So it only
+grows (down then up is one bar), reaches 1 at the end, and an ETA extrapolated from it
+is an upper bound that shortens when a walk stops early.
 """
 
 from __future__ import annotations
@@ -63,17 +68,19 @@ def sweep_arrays(
     step = finite_float("sweep step (m/N)", step, lo=1e-5, hi=0.01)
     ctx = mp.get_context("spawn")
     trials: dict[float, tuple[str, str]] = {}
+    grids = {direction: grid(direction, step) for direction in (-1, 1)}
+    bar = _Bar(progress, 1 + sum(len(g) for g in grids.values()))
     with cf.ProcessPoolExecutor(
         workers, mp_context=ctx, initializer=_init, initargs=(task, variant, init, x_o, f)
     ) as pool:
         trials.update({k: (lab, why) for k, lab, why in pool.map(_trial, [K_F_DEFAULT])})
         ends = {}
-        if trials[K_F_DEFAULT][0] == "success":
+        ok = trials[K_F_DEFAULT][0] == "success"
+        bar.ran(1, f"k_f={K_F_DEFAULT:.4f} {trials[K_F_DEFAULT][0]}")
+        if ok:
             for direction in (-1, 1):
-                ends[direction] = _walk(
-                    pool, grid(direction, step), workers, trials, progress, direction
-                )
-    ok = trials[K_F_DEFAULT][0] == "success"
+                ends[direction] = _walk(pool, grids[direction], workers, trials, bar, direction)
+    bar.finish(f"permissible k_f [{ends[-1]:.4f}, {ends[1]:.4f}]" if ok else "k_f=0.0045 fails")
     return {
         "k_min": ends[-1] if ok else None,
         "k_max": ends[1] if ok else None,
@@ -84,28 +91,40 @@ def sweep_arrays(
     }
 
 
+class _Bar:
+    """Replays done out of those that may still run (see the module docstring)."""
+
+    def __init__(self, progress: Callable[[float, str], None] | None, planned: int) -> None:
+        self._progress, self.planned, self.done = progress, planned, 0
+
+    def ran(self, n: int, message: str, skipped: int = 0) -> None:
+        """`n` more replays ran; `skipped` planned ones will not (a walk stopped)."""
+        self.done += n
+        self.planned -= skipped
+        if self._progress is not None and self.done < self.planned:
+            self._progress(self.done / self.planned, message)
+
+    def finish(self, message: str) -> None:
+        if self._progress is not None:
+            self._progress(1.0, message)
+
+
 def _walk(
-    pool: cf.Executor,
-    values: list[float],
-    batch: int,
-    trials: dict,
-    progress: Callable[[float, str], None] | None,
-    direction: int,
+    pool: cf.Executor, values: list[float], batch: int, trials: dict, bar: _Bar, direction: int
 ) -> float:
     """Replay `values` in order (batches of `batch`) until one fails; return the last
     successful value (the default when the first neighbour fails)."""
     last_ok = K_F_DEFAULT
+    side = "down" if direction < 0 else "up"
     for start in range(0, len(values), batch):
         chunk = values[start : start + batch]
         for k, label, reason in pool.map(_trial, chunk):
             trials[k] = (label, reason)
         for k in chunk:
             if trials[k][0] != "success":
+                left = len(values) - start - len(chunk)
+                bar.ran(len(chunk), f"sweeping {side}: k_f={k:.4f} fails", skipped=left)
                 return last_ok
             last_ok = k
-        if progress:
-            side = "down" if direction < 0 else "up"
-            progress(
-                min(1.0, (start + batch) / len(values)), f"sweeping {side}: k_f={last_ok:.4f} ok"
-            )
+        bar.ran(len(chunk), f"sweeping {side}: k_f={last_ok:.4f} ok")
     return last_ok

@@ -67,7 +67,15 @@ def test_replay_rejects_bad_k_f(demo_file, tmp_path, k_f):
 
 
 def test_sweep_range_contains_default_and_excludes_zero(demo_file):
-    result = sweep(demo_file[1], workers=2, step=0.001)
+    reports: list[tuple[float, str]] = []
+    result = sweep(
+        demo_file[1], workers=2, step=0.001, progress=lambda f, m: reports.append((f, m))
+    )
+    fractions = [f for f, _ in reports]
+    assert fractions == sorted(fractions), "progress went backwards"  # down, then up
+    assert fractions[-1] == 1.0 and len(fractions) >= 3
+    # Honest: the fraction is the share of replays done out of those still possible.
+    assert fractions[0] <= 2 / 3
     assert result["default_ok"]
     assert 0 < result["k_min"] <= 0.0045 <= result["k_max"] < 0.025
     labels = {round(k, 4): lab for k, lab, _ in result["trials"]}

@@ -12,8 +12,13 @@ from studio_ui.tuning import TuningPanel
 
 def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
     studio.load_recording(TASK, DEMO)
+    train = studio.training
+    assert not any(o.startswith("rgb") for o in train.observation.options)  # no images yet
+    assert train.images_hint.visible and "with wrist images" in train.images_hint.content
     probe.set_gui(studio.tuning.k_f_field.input, "0.005")
     eventually(lambda: studio.k_f == 0.005, what="k_f")
+    probe.set_gui(studio.tuning.images, True)
+    eventually(lambda: studio.tuning.images.value, what="with wrist images")
     probe.click(studio.tuning.replay_button)
     pb = eventually(
         lambda: studio.playback if studio.playback.primary.stage == "replay" else None,
@@ -22,6 +27,9 @@ def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
     )
     assert pb.companion is not None and pb.companion.id == DEMO
     assert pb.primary.meta.k_f == 0.005
+    assert pb.primary.has_images  # what rgb policies train on
+    eventually(lambda: "rgb_ft" in train.observation.options, what="rgb offered")
+    assert not train.images_hint.visible
     assert "Stage 2: success" in studio.tuning.replay_progress.status.content
     assert studio.tuning.replay_progress.bar.value == 100.0
     eventually(lambda: studio.scene.stage2["ff"].visible, what="Stage-2 fingertips shown")
@@ -44,11 +52,22 @@ def test_sweep_result_is_plotted_with_its_range(studio):
     panel: TuningPanel = studio.tuning
     trials = [[0.004, "success", ""], [0.0045, "success", ""], [0.005, "partial", ""]]
     panel.show_sweep({"k_min": 0.004, "k_max": 0.0045, "default_ok": True, "trials": trials})
-    assert "[0.004, 0.0045]" in panel.sweep_result.content
-    x, score, lo, inside = panel.sweep_chart.data
-    np.testing.assert_allclose(x, [0.004, 0.0045, 0.005])
-    np.testing.assert_allclose(score, [1.0, 1.0, 0.5])
-    np.testing.assert_allclose(inside, [1.0, 1.0, 0.0])
+    assert "[0.0040, 0.0045]" in panel.sweep_result.content
+    x, score, lo, inside, marker = map(np.asarray, panel.sweep_chart.data)
+    top = int(np.argmax(marker))  # three inserted samples draw the current-k_f marker
+    trial = np.ones(len(x), dtype=bool)
+    trial[top - 1 : top + 2] = False
+    np.testing.assert_allclose(x[trial], [0.004, 0.0045, 0.005])
+    np.testing.assert_allclose(score[trial], [1.0, 1.0, 0.5])
+    np.testing.assert_allclose(inside[trial], [1.0, 1.0, 0.0])
+    assert np.all(x[~trial] == studio.k_f) and marker[top] == 1.0
+    labels = [a.get("label") for a in panel.sweep_chart.axes]
+    assert labels == ["k_f (m/N)", "outcome"]
+    assert panel.sweep_chart.axes[1]["values"] == ("failure", "partial", "success")
+    panel.k_f_field.input.value = "0.0042"
+    panel._k_f_changed(panel.k_f)  # as a user's edit does: the marker follows
+    x, *_, marker = map(np.asarray, panel.sweep_chart.data)
+    assert x[int(np.argmax(marker))] == 0.0042
 
 
 def test_stage2_without_a_demo_says_what_to_do(studio, probe):
