@@ -53,7 +53,12 @@ def samples_per_s(size: str, kind: str, budget_s: float) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget-s", type=float, default=3.0)
+    parser.add_argument(
+        "--threads", type=int, default=None, help="torch threads (default: torch's)"
+    )
     args = parser.parse_args()
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
     result: dict = {"load_avg_1m_at_start": round(os.getloadavg()[0], 2), "batch": BATCH,
                     "torch_threads": torch.get_num_threads()}  # fmt: skip
     for (size, kind), table in SAMPLES_PER_S.items():

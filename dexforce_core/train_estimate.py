@@ -19,14 +19,16 @@ from dexforce_core.validate import check_int
 BATCH = 64
 STRIDE, HORIZON, PAD_BEFORE, PAD_AFTER = 3, 16, 1, 7
 SAMPLES_PER_S: dict[tuple[ModelSize, str], float] = {
-    ("tiny", "state"): 2000.0,
-    ("small", "state"): 600.0,
-    ("paper", "state"): 60.0,
-    ("tiny", "image"): 100.0,
-    ("small", "image"): 40.0,
-    ("paper", "image"): 10.0,
+    ("tiny", "state"): 130.0,
+    ("small", "state"): 78.0,
+    ("paper", "state"): 3.5,
+    ("tiny", "image"): 7.4,
+    ("small", "image"): 1.4,
+    ("paper", "image"): 0.9,
 }
-"""Training samples/s at batch 64 by (size, "state" | "image"); measured, see above."""
+"""Training samples/s at batch 64 by (size, "state" | "image"), one torch thread,
+measured by the benchmark on the shared 2-core machine at load 4.6-7.8: an upper bound
+of the time; an idle machine is up to ~3x faster (`dexforce bench learn`)."""
 LOAD_S_PER_EPISODE = {"state": 0.05, "image": 0.5}
 """Reading one replay's arrays (and decoding its images) before the first step, s."""
 

@@ -29,7 +29,14 @@ suite can provide it (`dexforce_core.tasks` + the operator model):
   the simulation failed: "failure").
 - optional `start_script()` and `script_running`: the task's scripted operator drives
   the fingertip goals from now on (`LiveSession.run_script`), until its script ends or
-  `set_operator_goals` takes over.
+  `set_operator_goals` takes over; optional `demo_s()`: how long a scripted demo of the
+  current scene lasts, s (what `record_demo` records, as Stage-1 collection does).
+
+`record_demo(task, seed)` is the one-step way to a demo: reset, start recording, run
+the script, and stop (labelled by the task, then pause) once `demo_s` of sim time has
+passed and the script has ended. A recording whose first frame is already in contact
+(|f| > 0.55 N: the press began before it) is flagged: `LiveSnapshot.warning`, and
+`extra["starts_in_contact"]` (the fingers) in its metadata.
 `server.live_task.TaskLiveAdapter` implements it for the task suite.
 Until an adapter factory is given to the session, every command raises
 `LiveUnavailableError` (REST: 409).
@@ -43,7 +50,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -51,6 +58,7 @@ import mujoco
 import numpy as np
 
 from dexforce_core.errors import ConfigError, DexForceError
+from dexforce_core.hand import in_contact
 from dexforce_core.kinds import OUTCOMES, OutcomeLabel
 from dexforce_core.recording import Frame, RecordingMeta, RecordingWriter
 from dexforce_core.recording.paths import new_id
@@ -112,7 +120,8 @@ class LiveSnapshot:
     """What readers see; arrays are copies. `model` is shared and must not be modified.
 
     `operator_goals`: finger -> fingertip goal (3,) m, world (`frame.operator` holds the
-    grip points instead); `last_recording`: the recording that ended last, if any."""
+    grip points instead); `last_recording`: the recording that ended last, if any;
+    `warning`: what is wrong with the recording in progress (it started in contact)."""
 
     version: int = 0
     available: bool = False
@@ -130,6 +139,8 @@ class LiveSnapshot:
     last_recording: LiveRecording | None = None
     model: mujoco.MjModel | None = field(default=None, repr=False)
     error: str | None = None
+    warning: str | None = None
+    demo_running: bool = False
 
 
 class LiveSession:
@@ -158,6 +169,8 @@ class LiveSession:
         self._error: str | None = None
         self._meta: RecordingMeta | None = None
         self._last_recording: LiveRecording | None = None
+        self._warning: str | None = None
+        self._demo_until: float | None = None  # sim time a record_demo stops at
 
     @property
     def available(self) -> bool:
@@ -208,7 +221,14 @@ class LiveSession:
         return self._call(self._do_run_script)
 
     def start_recording(self) -> LiveSnapshot:
+        """Record from now; flagged (`warning`) when the first frame is in contact."""
         return self._call(self._do_start_recording)
+
+    def record_demo(self, task: str, seed: int = 0) -> LiveSnapshot:
+        """Reset `task` at `seed`, record the scripted operator's demo and stop once it
+        has settled (see the module docstring). Returns at once, playing; the finished
+        recording is then `snapshot().last_recording`. ConfigError without a script."""
+        return self._call(self._do_record_demo, task, seed)
 
     def stop_recording(self, success: OutcomeLabel | None = None) -> LiveRecording:
         """Finish the recording, labelled `success` (one of OUTCOMES) if given, else with
@@ -295,6 +315,11 @@ class LiveSession:
         if self._writer is not None and adapter.data.time + 1e-9 >= self._next_record_t:
             self._writer.write(adapter.frame())
             self._next_record_t += 1.0 / self.rate_hz
+        until = self._demo_until
+        due = until is not None and adapter.data.time + 1e-9 >= until
+        if due and self._writer is not None and not getattr(adapter, "script_running", False):
+            self._finish_recording()  # a record_demo has settled
+            self._playing = False
 
     def _require_adapter(self) -> LiveAdapter:
         if self._adapter is None:
@@ -321,6 +346,8 @@ class LiveSession:
             model=None if a is None else a.model,
             error=self._error,
             last_recording=self._last_recording,
+            warning=self._warning if self._writer is not None else None,
+            demo_running=self._demo_until is not None,
         )
         with self._cond:
             self._snapshot = snap
@@ -339,7 +366,7 @@ class LiveSession:
         adapter = self._require_adapter()
         adapter.reset(task, seed)
         self._meta = adapter.meta()
-        self._playing, self._error = False, None
+        self._playing, self._error, self._demo_until = False, None, None
         return self._publish()
 
     def _do_play(self, playing: bool) -> LiveSnapshot:
@@ -381,16 +408,37 @@ class LiveSession:
         adapter = self._require_adapter()
         if self._writer is not None:
             raise ConfigError(f"already recording {self._writer.path.stem}")
-        meta = adapter.meta()
+        meta, frame = adapter.meta(), adapter.frame()
+        pressing = [f for f, c in zip(adapter.fingers, in_contact(frame.f), strict=True) if c]
+        self._warning = None
+        if pressing:
+            peak = float(np.max(np.linalg.norm(frame.f, axis=-1)))
+            self._warning = (
+                f"recording starts in contact: {', '.join(pressing)} already pressing "
+                f"({peak:.2f} N at frame 0); for a whole demo reset first, or use Record demo"
+            )
+            meta = replace(meta, extra={**meta.extra, "starts_in_contact": pressing})
+            log.warning(self._warning)
         path = recording_path(self.data_dir, meta.task, new_id(meta.stage, meta.seed))
         path.parent.mkdir(parents=True, exist_ok=True)
         writer = RecordingWriter(
             path, meta, joint_names=adapter.joint_names, scene_xml=adapter.scene_xml()
         )
-        writer.write(adapter.frame())
+        writer.write(frame)
         self._writer = writer
         self._next_record_t = float(adapter.data.time) + 1.0 / self.rate_hz
         return self._publish()
+
+    def _do_record_demo(self, task: str, seed: int) -> LiveSnapshot:
+        self._do_reset(task, seed)
+        adapter = self._require_adapter()
+        start, demo_s = getattr(adapter, "start_script", None), getattr(adapter, "demo_s", None)
+        if start is None or demo_s is None:
+            raise ConfigError("this live simulation has no scripted operator to record")
+        self._do_start_recording()
+        start()
+        self._demo_until = float(adapter.data.time) + float(demo_s())
+        return self._do_play(True)
 
     def _do_stop_recording(self, success: OutcomeLabel | None) -> LiveRecording:
         if self._writer is None:
@@ -409,6 +457,7 @@ class LiveSession:
     def _finish_recording(self, outcome: tuple[OutcomeLabel, str] | None = None) -> LiveRecording:
         """Close the recording labelled `outcome` (label, reason), else as the task judges."""
         writer, self._writer = self._writer, None
+        self._demo_until = None
         if writer is None:
             raise ConfigError("not recording")
         try:

@@ -101,6 +101,11 @@ class TaskLiveAdapter:
         """Let the task's scripted operator drive the goals from the current fingertips."""
         self._script = OperatorScript.start(self._require(), self._seed)
 
+    def demo_s(self) -> float:
+        """How long the scripted demo of the current scene lasts (s): Stage 1's length."""
+        env = self._require()
+        return float(env.task.episode_s(env.init))
+
     def step(self) -> None:
         """Advance half a frame: operator springs + physics every physics step."""
         env = self._require()

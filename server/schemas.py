@@ -212,6 +212,16 @@ class LiveStateOut(BaseModel):
         None, description="finger name -> fingertip goal (x, y, z) m, world"
     )
     error: str | None
+    warning: str | None = Field(None, description="what is wrong with the recording in progress")
+    demo_running: bool = Field(False, description="a Record demo is running (POST /live/demo)")
+    last_recording: LiveRecordingOut | None = Field(None, description="the last one finished")
+
+
+class LiveRecordingOut(BaseModel):
+    task: str
+    id: str
+    label: str
+    reason: str
 
 
 class LiveResetIn(_In):

@@ -1,5 +1,9 @@
 """Live teaching: pick a task and seed, reset, drag the fingertip goals, record, run the script.
 
+"Record demo" is the one-click way to a whole demo (`LiveSession.record_demo`: reset,
+record, run the script, stop once it settled); the studio then loads the new demo.
+Recording by hand from a state already in contact is flagged in the status line.
+
 Every sim command goes through the server's `LiveSession` (its thread owns the MjData),
 the same commands the REST routes use. One transform gizmo per active finger sits on
 that finger's fingertip goal: dragging it moves the goal
@@ -42,14 +46,17 @@ class LivePanel:
         server: viser.ViserServer,
         live: LiveSession,
         on_activate: Callable[[], None],
-        on_recorded: Callable[[str, str], None],
     ) -> None:
         self.server, self.live = server, live
-        self._on_activate, self._on_recorded = on_activate, on_recorded
+        self._on_activate = on_activate
         gui = server.gui
         tasks = task_names() or ("none",)
         self.task = gui.add_dropdown("Task", tasks, initial_value=tasks[0])
         self.seed = CheckedField(server, "Seed", 0, field_adapter(LiveResetIn, "seed"))
+        self.demo_button = gui.add_button(
+            "Record demo", icon=viser.Icon.PLAYER_RECORD,
+            hint="reset, record the scripted operator, stop when it has settled",
+        )  # fmt: skip
         self.reset_button = gui.add_button("Reset", icon=viser.Icon.REPEAT)
         self.run_buttons = gui.add_button_group("Sim", ("▶ run", "pause"))
         self.record_buttons = gui.add_button_group("Recording", ("● record", "■ stop"))
@@ -82,6 +89,16 @@ class LivePanel:
         self._on_activate()
         return snap
 
+    def record_demo(self) -> LiveSnapshot:
+        """Record a whole scripted demo of the chosen task and seed (returns at once)."""
+        task, seed = str(self.task.value), int(self.seed.value())
+        with self._lock:
+            self._pending, self._follow = False, True
+            self.history.clear()
+        snap = self.live.record_demo(task, seed)
+        self._on_activate()
+        return snap
+
     def run_script(self) -> None:
         if self.live.snapshot().task is None:
             self.reset()
@@ -98,9 +115,9 @@ class LivePanel:
         self._on_activate()
 
     def stop_recording(self) -> None:
-        """Finish the recording, labelled with the outcome the task judges now."""
-        path = self.live.stop_recording().path
-        self._on_recorded(path.parent.name, path.stem)
+        """Finish the recording, labelled with the outcome the task judges now (the
+        studio loads it when the session's snapshot shows it)."""
+        self.live.stop_recording()
         self._on_activate()  # redraw the status line even while paused
 
     # -- drawn by the frame thread -----------------------------------------------------
@@ -143,10 +160,12 @@ class LivePanel:
             parts.append("scripted operator")
         last = snap.last_recording
         if snap.recording_id:
-            parts.append(f"● recording {snap.recording_id} ({snap.frames_recorded} frames)")
+            what = "demo" if snap.demo_running else ""
+            parts.append(f"● recording {what} {snap.recording_id} ({snap.frames_recorded} frames)")
         elif last is not None:
             parts.append(f"recorded {last.path.stem}: {last.label} ({last.reason})")
-        return " · ".join(parts)
+        text = " · ".join(parts)
+        return f"{text}  \n⚠ {snap.warning}" if snap.warning else text
 
     def hide(self) -> None:
         for gizmo in self.gizmos.values():
@@ -204,6 +223,7 @@ class LivePanel:
             return run
 
         self.reset_button.on_click(guarded(self.reset))
+        self.demo_button.on_click(guarded(self.record_demo))
         self.script_button.on_click(guarded(self.run_script))
         run_actions = {"▶ run": self._play, "pause": self.live.pause}
         rec_actions = {"● record": self.start_recording, "■ stop": self.stop_recording}

@@ -21,7 +21,7 @@ import viser
 
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, NotFoundError
-from server.live import LiveUnavailableError
+from server.live import LiveRecording, LiveUnavailableError
 from server.services import Services
 from studio_ui.annotate import AnnotatePanel
 from studio_ui.frame_loop import FrameLoop
@@ -80,6 +80,7 @@ class Studio:
         self._live_version = -1
         self._live_scene: SceneModel | None = None
         self._live_state: tuple | None = None
+        self._seen_recording: LiveRecording | None = None
         self.frames_drawn = 0
 
         server.gui.set_panel_label("DexForce Studio")
@@ -97,7 +98,7 @@ class Studio:
                 self.server, s.store, self.load_recording, self._load_failed
             )
         with tabs.add_tab("Live", viser.Icon.HAND_FINGER):
-            self.live = LivePanel(self.server, s.live, self.activate_live, self._recorded)
+            self.live = LivePanel(self.server, s.live, self.activate_live)
         with tabs.add_tab("k_f & Stage 2", viser.Icon.ADJUSTMENTS_HORIZONTAL):
             self.tuning = TuningPanel(self.server, s.jobs, self)
         with tabs.add_tab("Annotate", viser.Icon.TAG):
@@ -168,9 +169,15 @@ class Studio:
             self.mode, self._dirty = "live", True
         self.loop.wake()
 
-    def _recorded(self, task: str, rec_id: str) -> None:
-        self.recordings.refresh(select=(task, rec_id))
-        self.notify("Recorded", f"{task}/{rec_id}")
+    def _recorded(self, recording: LiveRecording) -> None:
+        """Load a recording the live session just finished (a thread of its own)."""
+        task, rec_id = recording.path.parent.name, recording.path.stem
+        try:
+            self.load_recording(task, rec_id)
+        except DexForceError as exc:
+            self.notify("Recorded, but cannot load it", f"{task}/{rec_id}: {exc}", error=True)
+            return
+        self.notify("Recorded", f"{task}/{rec_id}: {recording.label} ({recording.reason})")
 
     def _pause_live(self) -> None:
         try:
@@ -299,6 +306,11 @@ class Studio:
         if snap.qpos is None:
             return
         self._live_version = snap.version
+        if snap.last_recording is not None and snap.last_recording is not self._seen_recording:
+            self._seen_recording = snap.last_recording  # a new demo: load it (off this thread)
+            threading.Thread(
+                target=self._recorded, args=(snap.last_recording,), daemon=True
+            ).start()
         key = ("live", snap.task, snap.seed)
         if self._live_scene is None or self._live_scene.key != key:
             self._live_scene = None if snap.model is None else SceneModel(snap.model, key)

@@ -7,6 +7,7 @@ from fastapi import APIRouter
 from server.deps import LiveDep, StoreDep
 from server.live import LiveSnapshot
 from server.schemas import (
+    LiveRecordingOut,
     LiveResetIn,
     LiveStateOut,
     LiveStepIn,
@@ -19,7 +20,7 @@ router = APIRouter(prefix="/live", tags=["live"])
 
 
 def _state(snap: LiveSnapshot) -> LiveStateOut:
-    frame, goals = snap.frame, snap.operator_goals
+    frame, goals, last = snap.frame, snap.operator_goals, snap.last_recording
     return LiveStateOut(
         available=snap.available,
         task=snap.task,
@@ -34,6 +35,13 @@ def _state(snap: LiveSnapshot) -> LiveStateOut:
         f=None if frame is None else frame.f.tolist(),
         operator_goals=None if goals is None else {k: g.tolist() for k, g in goals.items()},
         error=snap.error,
+        warning=snap.warning,
+        demo_running=snap.demo_running,
+        last_recording=None
+        if last is None
+        else LiveRecordingOut(
+            task=last.path.parent.name, id=last.path.stem, label=last.label, reason=last.reason
+        ),
     )
 
 
@@ -77,8 +85,16 @@ def live_script(live: LiveDep) -> LiveStateOut:
     return _state(live.run_script())
 
 
+@router.post("/demo", response_model=LiveStateOut)
+def live_demo(body: LiveResetIn, live: LiveDep) -> LiveStateOut:
+    """Record demo: reset `task` at `seed`, record the scripted operator, stop once it has
+    settled. Returns at once; the result is `last_recording` of GET /api/live."""
+    return _state(live.record_demo(body.task, body.seed))
+
+
 @router.post("/recording/start", response_model=LiveStateOut)
 def live_record_start(live: LiveDep) -> LiveStateOut:
+    """Start recording now; `warning` says when the first frame is already in contact."""
     return _state(live.start_recording())
 
 

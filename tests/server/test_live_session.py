@@ -178,3 +178,19 @@ def test_the_task_adapter_drives_a_real_task(data_dir: Path) -> None:
         session.pause()
     finally:
         session.stop()
+
+
+def test_record_demo_route(client_factory) -> None:
+    from server.live_task import TaskLiveAdapter
+
+    client = client_factory(live_adapter=TaskLiveAdapter)
+    assert client.post("/api/live/demo", json={"task": "slide_cube", "seed": -1}).status_code == 422
+    state = client.post("/api/live/demo", json={"task": "slide_cube", "seed": 0}).json()
+    assert state["demo_running"] and state["recording_id"] and state["warning"] is None
+    for _ in range(20):  # 5 s of sim time, stepped rather than waited for
+        if client.post("/api/live/step", json={"n": 60}).json()["recording_id"] is None:
+            break
+    state = client.get("/api/live").json()
+    assert not state["demo_running"] and state["last_recording"]["label"] == "success"
+    stored = client.get(f"/api/recordings/slide_cube/{state['last_recording']['id']}").json()
+    assert stored["stage"] == "kinesthetic" and stored["duration"] == pytest.approx(5.0, abs=0.05)

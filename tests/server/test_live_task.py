@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from dexforce_core.errors import ConfigError, NotFoundError
+from dexforce_core.hand import in_contact
 from dexforce_core.recording import RecordingReader
 from server.live import LiveSession
 from server.live_task import TaskLiveAdapter
@@ -89,3 +90,45 @@ def test_a_live_recording_is_a_replayable_kinesthetic_demo(adapter, tmp_path):
         t = rec.times
         np.testing.assert_allclose(np.diff(t), 1 / 30, atol=1e-6)
         assert {"operator", "objects/cube/pos", "links/ff_tip/pos"} <= set(rec.arrays())
+
+
+def test_record_demo_records_the_script_from_reset_until_it_settles(adapter, tmp_path):
+    session = LiveSession(lambda: adapter, tmp_path)
+    session.start()
+    try:
+        snap = session.record_demo("slide_cube", 0)
+        assert snap.playing and snap.script_running and snap.recording_id is not None
+        assert snap.warning is None  # a reset hand touches nothing
+        session.pause()  # step instead of waiting in real time: the same path
+        while session.snapshot().recording_id is not None:
+            session.step(60)
+        done = session.snapshot().last_recording
+        assert done is not None and not session.snapshot().playing
+    finally:
+        session.stop()
+    assert done.label == "success" and done.reason.startswith("cube in the goal")
+    with RecordingReader(done.path) as rec:
+        arrays = rec.arrays()
+        assert rec.meta.seed == 0 and rec.meta.extra["operator"] == "live"
+    duration = arrays["t"][-1] - arrays["t"][0]
+    assert duration == pytest.approx(adapter.demo_s(), abs=0.05)  # as Stage 1 collects it
+    assert not in_contact(arrays["f"][0]).any()  # it starts before the press
+
+
+def test_a_recording_that_starts_in_contact_is_flagged(adapter, tmp_path):
+    session = LiveSession(lambda: adapter, tmp_path)
+    session.start()
+    try:
+        session.reset("slide_cube", 0)
+        session.run_script()
+        session.pause()
+        while not in_contact(session.snapshot().frame.f).any():
+            session.step(10)
+        snap = session.start_recording()
+        assert snap.warning is not None and "starts in contact" in snap.warning
+        assert "ff" in snap.warning
+        done = session.stop_recording()
+    finally:
+        session.stop()
+    with RecordingReader(done.path) as rec:
+        assert rec.meta.extra["starts_in_contact"] == ["ff"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from ui_testlib import TASK, eventually
 
 from dexforce_core.recording import RecordingReader
@@ -69,6 +70,10 @@ def test_scripted_operator_runs_and_records_a_demo(studio, probe):
         lambda: f"{made[0].id}: {label} ({reason})" in studio.live.status.content,
         what="the outcome in the status line",
     )
+    eventually(  # and loads it
+        lambda: studio.mode == "recording" and studio.playback.primary.id == made[0].id,
+        what="the new recording loaded",
+    )
     assert any(made[0].id in o for o in studio.recordings.pick.options)
 
 
@@ -84,3 +89,31 @@ def test_pausing_says_paused_in_the_status_and_the_timeline(studio, probe):
         eventually(lambda: "paused" in studio.live.status.content, timeout=3, what="paused")
         eventually(lambda: "paused" in studio.timeline.readout.content, timeout=3, what="header")
         assert not live.snapshot().playing
+
+
+def test_record_demo_makes_a_whole_demo_and_loads_it(studio, probe):
+    probe.set_gui(studio.live.task, TASK)
+    probe.set_gui(studio.live.seed.input, "3")
+    probe.click(studio.live.demo_button)
+    live = studio.services.live
+    eventually(lambda: live.snapshot().demo_running, what="the demo to start")
+    assert live.snapshot().seed == 3 and live.snapshot().warning is None
+    eventually(lambda: "recording demo" in studio.live.status.content, what="status")
+    pb = eventually(  # about 5 s of real time, then it is loaded by itself
+        lambda: studio.playback if studio.mode == "recording" else None, timeout=30, what="load"
+    )
+    demo = pb.primary
+    assert demo.stage == "kinesthetic" and demo.meta.seed == 3
+    assert demo.meta.success == "success" and demo.meta.extra["operator"] == "live"
+    assert demo.t[-1] - demo.t[0] == pytest.approx(5.0, abs=0.05)
+    eventually(lambda: "success" in studio.timeline.readout.content, what="label shown")
+
+
+def test_recording_mid_press_is_flagged(studio, probe):
+    live = studio.services.live
+    live.reset(TASK, 0)
+    live.run_script()
+    eventually(lambda: live.snapshot().frame.f[0] @ live.snapshot().frame.f[0] > 1.0, timeout=10)
+    probe.set_gui(studio.live.record_buttons, "● record")
+    eventually(lambda: "starts in contact" in studio.live.status.content, what="the warning")
+    live.stop_recording()
