@@ -51,7 +51,8 @@ class LivePanel:
         self._on_activate = on_activate
         gui = server.gui
         tasks = task_names() or ("none",)
-        self.task = gui.add_dropdown("Task", tasks, initial_value=tasks[0])
+        first = "slide_cube" if "slide_cube" in tasks else tasks[0]
+        self.task = gui.add_dropdown("Task", tasks, initial_value=first)
         self.seed = CheckedField(server, "Seed", 0, field_adapter(LiveResetIn, "seed"))
         self.demo_button = gui.add_button(
             "Record demo", icon=viser.Icon.PLAYER_RECORD,

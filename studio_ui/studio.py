@@ -1,7 +1,8 @@
 """`Studio`: the viser page -- panels wired to the server's services, drawn by one thread.
 
 The page has three modes: nothing loaded, a recording (with its companion) on the
-timeline, or live teaching. GUI callbacks (viser's thread pool or event loop) change
+timeline, or live teaching. It opens on a ready scene -- the live session reset to
+FIRST_TASK (paused) -- under a "start here" line naming the way through the tabs. GUI callbacks (viser's thread pool or event loop) change
 the studio's state under `_lock` and wake the `FrameLoop`; the frame thread alone
 draws, once per frame inside one `server.atomic()` block: the scene, the timeline, the
 live gizmos and the wrist image. The sim is reached only through `LiveSession`.
@@ -37,6 +38,11 @@ from studio_ui.tuning import TuningPanel
 from studio_ui.wrist import WristPanel
 
 log = logging.getLogger(__name__)
+
+FIRST_TASK = "slide_cube"
+START_HERE = (
+    "**Start here:** **Live** → *Record demo* → **k_f & Stage 2** → *Run Stage 2* → **Train**"
+)
 
 
 @dataclass(frozen=True)
@@ -92,6 +98,7 @@ class Studio:
 
     def _build_panels(self) -> None:
         gui, s = self.server.gui, self.services
+        self.start_here = gui.add_markdown(START_HERE)
         tabs = gui.add_tab_group()
         with tabs.add_tab("Recordings", viser.Icon.DATABASE):
             self.recordings = RecordingsPanel(
@@ -113,6 +120,16 @@ class Studio:
     def start(self) -> None:
         self.recordings.refresh()
         self.loop.start()
+        self._open_ready_scene()
+
+    def _open_ready_scene(self) -> None:
+        """Show FIRST_TASK's hand and object (live, paused) instead of an empty canvas."""
+        if not self.services.live.available or FIRST_TASK not in self.live.task.options:
+            return
+        try:
+            self.live.reset(FIRST_TASK, 0)
+        except DexForceError as exc:
+            log.warning("no ready scene: %s", exc)
 
     def stop(self) -> None:
         self.loop.stop()
@@ -135,6 +152,8 @@ class Studio:
         self._pause_live()
         self.annotate.show_track(primary)
         self.training.follow_task(task)  # the dataset is the loaded recording's task
+        if task in self.live.task.options:
+            self.live.task.value = task  # type: ignore[misc]
         self.recordings.refresh(select=(task, rec_id))
         self.loop.wake()
         log.info(
