@@ -59,6 +59,12 @@ FRAME_KEYS = ("x_o", "f", "moment", "contact", "targets", "operator")
 MAX_POINTS = 10_000
 
 
+def seconds(t: float) -> float:
+    """A duration as reported: to the microsecond (sim time summed over physics steps
+    reads 59.999999999986514 for 60 s)."""
+    return round(float(t), 6)
+
+
 class ConflictError(DexForceError):
     """The request would overwrite something that exists."""
 
@@ -265,7 +271,7 @@ class RecordingStore:
                     id=recording_id_from_path(path),
                     meta=rec.meta,
                     n_frames=len(t),
-                    duration=float(t[-1] - t[0]) if len(t) else 0.0,
+                    duration=seconds(t[-1] - t[0]) if len(t) else 0.0,
                     size_bytes=st.st_size,
                     mtime=st.st_mtime,
                     has_images=rec.has_images,

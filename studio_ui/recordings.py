@@ -23,7 +23,7 @@ NONE = "(none)"
 
 
 def entry_label(info: RecordingInfo) -> str:
-    return f"{info.task}/{info.id} · {info.meta.stage} · {info.label} · {info.duration:.1f} s"
+    return f"{info.task}/{info.id} · {info.meta.stage} · {info.label} · {info.duration:.2f} s"
 
 
 class RecordingsPanel:

@@ -2,7 +2,8 @@
 
 The page has three modes: nothing loaded, a recording (with its companion) on the
 timeline, or live teaching. It opens on a ready scene -- the live session reset to
-FIRST_TASK (paused) -- under a "start here" line naming the way through the tabs. GUI callbacks (viser's thread pool or event loop) change
+FIRST_TASK (paused) -- under a "start here" line naming the way through the tabs.
+GUI callbacks (viser's thread pool or event loop) change
 the studio's state under `_lock` and wake the `FrameLoop`; the frame thread alone
 draws, once per frame inside one `server.atomic()` block: the scene, the timeline, the
 live gizmos and the wrist image. The sim is reached only through `LiveSession`.

@@ -15,6 +15,7 @@ from server.schemas import (
     RecordingOut,
     StopRecordingIn,
 )
+from server.store import seconds
 
 router = APIRouter(prefix="/live", tags=["live"])
 
@@ -26,7 +27,7 @@ def _state(snap: LiveSnapshot) -> LiveStateOut:
         task=snap.task,
         seed=snap.seed,
         fingers=list(snap.fingers),
-        sim_time=snap.sim_time,
+        sim_time=seconds(snap.sim_time),
         playing=snap.playing,
         recording_id=snap.recording_id,
         frames_recorded=snap.frames_recorded,

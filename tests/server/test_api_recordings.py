@@ -123,3 +123,23 @@ def test_partial_recordings_are_salvaged_at_start(client_factory, data_dir: Path
 
 def test_label_schema_matches_the_recording_contract() -> None:
     assert set(Label.__args__) == set(OUTCOMES)
+
+
+def test_durations_carry_no_float_noise(client, data_dir):
+    from dexforce_core.recording import Frame, RecordingMeta, RecordingWriter
+
+    path = data_dir / "slide_cube" / "long.mcap"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = RecordingMeta(task="slide_cube", seed=0, stage="kinesthetic", fingers=("ff",))
+    t = 0.0
+    with RecordingWriter(path, meta, joint_names=("a",), scene_xml="<mujoco/>") as w:
+        for _ in range(1801):  # 60 s at 30 Hz, time summed in 1/480 s physics steps
+            zeros = np.zeros((1, 3))
+            w.write(Frame(t=t, x_o=zeros, f=zeros, moment=zeros, contact=np.zeros(1, bool),
+                          q=np.zeros(1), qd=np.zeros(1), tau=np.zeros(1)))  # fmt: skip
+            for _ in range(16):
+                t += 1 / 480
+        w.finish()
+    assert t != 60.0  # the noise is real
+    listed = client.get("/api/recordings/slide_cube/long").json()
+    assert listed["duration"] == 60.0
