@@ -1,9 +1,15 @@
 """The timeline, a panel floating along the bottom edge of the page.
 
 Slider over the recording's time, transport (frame back, play/pause, frame forward),
-speed 0.25x-4x, loop, hotkeys (space, left/right arrows), a readout and the uPlot chart
-of per-finger |f| with the cursor and the contact / event bands (`studio_ui.plot`). In
-live teaching the slider is disabled and the chart rolls over the last LIVE_WINDOW_S.
+speed 0.25x-4x, loop, hotkeys (K play/pause, J/L frame back/forward), a readout and
+the uPlot chart of per-finger |f| with the cursor and the contact / event bands
+(`studio_ui.plot`). In live teaching the slider is disabled and the chart rolls over
+the last LIVE_WINDOW_S.
+
+The hotkeys are letters: viser's hotkeys fire wherever the focus is except in text
+inputs, so arrow keys or space would also move the timeline while they move a focused
+slider (k_f) or press a focused button; the timeline's own slider steps by a frame
+with the arrow keys when it has the focus.
 
 User actions go to a `TimelineController` (the studio), which changes its state and
 wakes the frame thread; the frame thread calls `show_*` inside its atomic block.
@@ -19,7 +25,7 @@ import viser
 from studio_ui.plot import ForceChart, chart_axes, chart_scales
 from studio_ui.tracks import SPEEDS, Playback
 
-TRANSPORT = ("◀ frame", "▶ play / pause", "frame ▶")
+TRANSPORT = ("◀ frame (J)", "▶ play / pause (K)", "frame ▶ (L)")
 LIVE_WINDOW_S = 10.0
 CHART_HEIGHT = 120
 
@@ -59,9 +65,9 @@ class TimelinePanel:
             )  # fmt: skip
         self.panel.float(x=15, y=-15, width=1000, height=370)
         self.commands = {
-            "space": gui.add_command("Play / pause", hotkey="space"),
-            "arrowleft": gui.add_command("Previous frame", hotkey="arrowleft"),
-            "arrowright": gui.add_command("Next frame", hotkey="arrowright"),
+            "play": gui.add_command("Play / pause", hotkey="K"),
+            "back": gui.add_command("Previous frame", hotkey="J"),
+            "forward": gui.add_command("Next frame", hotkey="L"),
         }
         self._wire(controller)
 
@@ -147,6 +153,6 @@ class TimelinePanel:
         def _(event) -> None:
             c.set_loop(bool(event.target.value))
 
-        self.commands["space"].on_trigger(lambda _: c.toggle_play())
-        self.commands["arrowleft"].on_trigger(lambda _: c.step_frames(-1))
-        self.commands["arrowright"].on_trigger(lambda _: c.step_frames(1))
+        self.commands["play"].on_trigger(lambda _: c.toggle_play())
+        self.commands["back"].on_trigger(lambda _: c.step_frames(-1))
+        self.commands["forward"].on_trigger(lambda _: c.step_frames(1))

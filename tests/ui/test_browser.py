@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-from ui_testlib import DEMO, TASK, eventually
+from ui_testlib import DEMO, TASK, drawn, eventually
 
 CHROMIUM = Path("/usr/bin/chromium")
 pytestmark = [
@@ -30,7 +30,7 @@ def test_page_shows_the_scene_panels_and_follows_the_timeline(studio, tmp_path):
     from playwright.sync_api import sync_playwright
 
     pb = studio.load_recording(TASK, DEMO)
-    eventually(lambda: studio.frames_drawn > 0, what="the first frame")
+    eventually(lambda: drawn(studio, DEMO), what="the recording drawn")
     # Software WebGL on two cores: skip shadows and image-based lighting to keep it quick.
     studio.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
     studio.server.scene.configure_environment_map(hdri=None)

@@ -27,13 +27,16 @@ def test_bad_k_f_is_refused_beside_the_field_and_stage2_does_not_run(studio, pro
 
 def test_bad_seed_epochs_and_rollouts_are_refused(studio, probe):
     live = studio.live
+    before = eventually(
+        lambda: studio.services.live.snapshot().task and studio.services.live.snapshot()
+    )
     for text in ("-5", "abc"):
         probe.set_gui(live.seed.input, text)
         eventually(lambda: live.seed.error.visible, what=f"the seed error for {text}")
         live.status.content = ""
         probe.click(live.reset_button)
         eventually(lambda: "⚠ Seed:" in live.status.content, what="reset refused")
-    assert studio.services.live.snapshot().task is None  # no reset happened
+    assert studio.services.live.snapshot().version == before.version  # no reset happened
     train = studio.training
     probe.set_gui(train.epochs.input, "-3")
     eventually(lambda: "greater than or equal to 1" in train.epochs.error.content, what="epochs")

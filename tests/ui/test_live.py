@@ -74,7 +74,7 @@ def test_scripted_operator_runs_and_records_a_demo(studio, probe):
         lambda: studio.mode == "recording" and studio.playback.primary.id == made[0].id,
         what="the new recording loaded",
     )
-    assert any(made[0].id in o for o in studio.recordings.pick.options)
+    eventually(lambda: any(made[0].id in o for o in studio.recordings.pick.options), what="listed")
 
 
 def test_pausing_says_paused_in_the_status_and_the_timeline(studio, probe):

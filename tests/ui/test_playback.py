@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ui_testlib import DEMO, TASK, eventually
+from ui_testlib import DEMO, TASK, drawn, eventually
 
 from dexforce_core.control import K_F_DEFAULT
 from studio_ui.scene import FORCE_M_PER_N, MIN_ARROW_N
@@ -13,7 +13,7 @@ from studio_ui.scene import FORCE_M_PER_N, MIN_ARROW_N
 def test_loading_a_recording_sets_timeline_and_overlays(studio):
     pb = studio.load_recording(TASK, DEMO)
     a = pb.primary.arrays
-    eventually(lambda: studio.frames_drawn > 0, what="first frame")
+    eventually(lambda: drawn(studio, DEMO), what="the recording drawn")
     slider = studio.timeline.slider
     assert not slider.disabled
     assert slider.min == pytest.approx(a["t"][0]) and slider.max == pytest.approx(a["t"][-1])
@@ -31,7 +31,7 @@ def test_loading_a_recording_sets_timeline_and_overlays(studio):
 
 def test_scrubbing_moves_the_scene_to_that_frame(studio, probe):
     pb = studio.load_recording(TASK, DEMO)
-    eventually(lambda: studio.frames_drawn > 0, what="first frame")
+    eventually(lambda: drawn(studio, DEMO), what="the recording drawn")
     a = pb.primary.arrays
     i = int(np.argmax(np.linalg.norm(a["f"][:, 0], axis=-1)))  # a frame pressing on the cube
     t = float(a["t"][i])
@@ -106,3 +106,13 @@ def test_annotation_is_saved_into_the_recording(studio, probe):
     assert reader.meta.extra["notes"] == "slipped at the end"
     assert studio.playback.t == pytest.approx(1.0)  # reloaded where it was
     assert any(e.kind == "trim" for e in studio.playback.primary.events)
+
+
+def test_timeline_keys_are_not_keys_that_fields_and_sliders_use(studio):
+    """The page's hotkeys fire wherever the focus is (viser ignores them only in text
+    inputs): an arrow key on the focused k_f slider also stepped the timeline."""
+    widget_keys = {"arrowleft", "arrowright", "arrowup", "arrowdown", "home", "end", "pageup",
+                   "pagedown", "space", "enter", "tab", "backspace", "delete"}  # fmt: skip
+    hotkeys = {c._impl.props.hotkey for c in studio.timeline.commands.values()}  # noqa: SLF001
+    assert hotkeys and not hotkeys & widget_keys
+    assert all(len(k) == 1 and k.isalpha() for k in hotkeys)

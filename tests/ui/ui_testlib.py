@@ -28,3 +28,10 @@ def eventually(check: Callable[[], object], timeout: float = 10.0, what: str = "
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out waiting for {what}")
         time.sleep(0.02)
+
+
+def drawn(studio, rec_id: str) -> bool:
+    """Whether the studio's frame thread has drawn recording `rec_id` on the timeline (the
+    page opens on the live scene, so frames are drawn before any recording is)."""
+    tl = studio.timeline
+    return not tl.slider.disabled and rec_id in tl.readout.content
