@@ -18,10 +18,16 @@ ERROR_LOG_EVERY_S = 5.0
 
 
 class FrameLoop:
-    """Runs `tick(now)` at up to `hz` per second in a daemon thread, and on `wake()`."""
+    """Runs `tick(now)` at up to `hz` per second in a daemon thread, and on `wake()`;
+    `on_exit()` runs in that thread when it stops (e.g. to free its GL context)."""
 
-    def __init__(self, tick: Callable[[float], None], hz: float = 60.0) -> None:
-        self._tick = tick
+    def __init__(
+        self,
+        tick: Callable[[float], None],
+        hz: float = 60.0,
+        on_exit: Callable[[], None] | None = None,
+    ) -> None:
+        self._tick, self._on_exit = tick, on_exit
         self._period = 1.0 / hz
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -60,3 +66,8 @@ class FrameLoop:
                     last_error = now
             if now >= next_t:  # a regular tick; a wake-up keeps the schedule
                 next_t = max(next_t + self._period, now)
+        if self._on_exit is not None:
+            try:
+                self._on_exit()
+            except Exception:  # stopping goes on
+                log.exception("frame loop exit hook failed")

@@ -30,7 +30,7 @@ from studio_ui.frame_loop import FrameLoop
 from studio_ui.live_panel import LivePanel
 from studio_ui.plot import ForceChart, live_chart
 from studio_ui.recordings import RecordingsPanel
-from studio_ui.scene import ScenePanel
+from studio_ui.scene import ScenePanel, camera_pose
 from studio_ui.scene_model import SceneModel
 from studio_ui.timeline import LIVE_WINDOW_S, TimelinePanel
 from studio_ui.tracks import Playback, SceneView, Track
@@ -91,11 +91,11 @@ class Studio:
         self.frames_drawn = 0
 
         server.gui.set_panel_label("DexForce Studio")
-        server.initial_camera.position = (0.24, -0.20, 0.19)  # m: in front, right, above
-        server.initial_camera.look_at = (0.08, 0.04, 0.02)  # the fingertips' workspace
+        position, look_at = camera_pose("contact close-up", None)
+        server.initial_camera.position, server.initial_camera.look_at = position, look_at
         self.scene = ScenePanel(server)
         self._build_panels()
-        self.loop = FrameLoop(self._tick, self.cfg.hz)
+        self.loop = FrameLoop(self._tick, self.cfg.hz, on_exit=self.wrist.close)
 
     def _build_panels(self) -> None:
         gui, s = self.server.gui, self.services
@@ -366,6 +366,6 @@ class Studio:
                 )
                 self.timeline.show_live(data, series, bands, scales, snap.sim_time, status)
                 self._last_chart = now
-            self.wrist.show(None, 0.0)
+            self.wrist.show_live(self._live_scene, snap.sim_time, now)
         self.server.flush()
         self.frames_drawn += 1

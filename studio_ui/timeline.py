@@ -63,7 +63,7 @@ class TimelinePanel:
                 (np.zeros(2), np.zeros(2)), ({"label": "t (s)"}, {"label": "|f| (N)"}), None,
                 chart_scales((0.0, 1.0)), chart_axes(False),
             )  # fmt: skip
-        self.panel.float(x=15, y=-15, width=1000, height=370)
+        self.panel.float(x=15, y=-15, width=1000, height=300)  # leaves the contact in view
         self.commands = {
             "play": gui.add_command("Play / pause", hotkey="K"),
             "back": gui.add_command("Previous frame", hotkey="J"),
