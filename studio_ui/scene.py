@@ -201,7 +201,7 @@ CAMERA_PRESETS: dict[str, tuple[float, float, float]] = {
     "top": (0.02, -0.05, 1.0),
 }
 """Camera direction (from the fingertips towards the camera, world) per preset."""
-CAMERA_DISTANCE_M = {"contact close-up": 0.16, "side": 0.3, "top": 0.3}
+CAMERA_DISTANCE_M = {"contact close-up": 0.2, "side": 0.3, "top": 0.3}
 DEFAULT_LOOK_AT = (0.08, 0.04, 0.02)  # the fingertips' workspace, m
 LIFT = 0.22  # how far below the fingertips the camera aims, per m of distance
 

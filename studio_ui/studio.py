@@ -30,7 +30,7 @@ from studio_ui.frame_loop import FrameLoop
 from studio_ui.live_panel import LivePanel
 from studio_ui.plot import ForceChart, live_chart
 from studio_ui.recordings import RecordingsPanel
-from studio_ui.scene import ScenePanel, camera_pose
+from studio_ui.scene import ScenePanel
 from studio_ui.scene_model import SceneModel
 from studio_ui.timeline import LIVE_WINDOW_S, TimelinePanel
 from studio_ui.tracks import Playback, SceneView, Track
@@ -84,6 +84,7 @@ class Studio:
         self._fresh = self._dirty = False
         self._last_tick = time.perf_counter()
         self._last_chart = 0.0
+        self._chart_t: float | None = None  # the time the chart's cursor shows
         self._live_version = -1
         self._live_scene: SceneModel | None = None
         self._live_state: tuple | None = None
@@ -91,8 +92,9 @@ class Studio:
         self.frames_drawn = 0
 
         server.gui.set_panel_label("DexForce Studio")
-        position, look_at = camera_pose("contact close-up", None)
-        server.initial_camera.position, server.initial_camera.look_at = position, look_at
+        server.initial_camera.position = (0.24, -0.20, 0.17)  # m: in front, right, above
+        # Aimed below the fingertips' workspace, so the contact sits clear of the timeline.
+        server.initial_camera.look_at = (0.08, 0.04, -0.02)
         self.scene = ScenePanel(server)
         self._build_panels()
         self.loop = FrameLoop(self._tick, self.cfg.hz, on_exit=self.wrist.close)
@@ -293,13 +295,16 @@ class Studio:
             fresh, dirty = self._fresh, self._dirty
             self._fresh = self._dirty = False
             t, k_f = pb.t, self.k_f
-        if not (moved or fresh or dirty):
+        # The chart and readout follow at chart_hz, and catch up with the last move (a
+        # scrub that ends within 1/chart_hz of the previous chart would leave them behind).
+        late = t != self._chart_t and now - self._last_chart >= 1.0 / self.cfg.chart_hz
+        chart_due = fresh or dirty or late
+        if not (moved or chart_due):
             return
         if fresh or self.chart is None:
             self.chart = ForceChart(pb)
         chart = self.chart
         view = pb.view_at(t, k_f)
-        chart_due = fresh or dirty or now - self._last_chart >= 1.0 / self.cfg.chart_hz
         with self.server.atomic():
             self.scene.draw(view)
             if fresh:
@@ -310,7 +315,7 @@ class Studio:
             if chart_due:
                 self.timeline.show_chart(chart, t, k_f)
                 self.timeline.show_readout(pb)
-                self._last_chart = now
+                self._last_chart, self._chart_t = now, t
             self.wrist.show(pb.primary, t)
         self.server.flush()
         self.frames_drawn += 1

@@ -116,3 +116,18 @@ def test_timeline_keys_are_not_keys_that_fields_and_sliders_use(studio):
     hotkeys = {c._impl.props.hotkey for c in studio.timeline.commands.values()}  # noqa: SLF001
     assert hotkeys and not hotkeys & widget_keys
     assert all(len(k) == 1 and k.isalpha() for k in hotkeys)
+
+
+def test_the_chart_cursor_and_readout_catch_up_with_a_quick_scrub(studio, probe):
+    pb = studio.load_recording(TASK, DEMO)
+    eventually(lambda: drawn(studio, DEMO), what="the recording drawn")
+    for t in (1.0, 2.0, 3.0):  # faster than the chart's 10 Hz: the last one must show
+        probe.set_gui(studio.timeline.slider, t)
+    eventually(lambda: pb.t == pytest.approx(3.0), what="seek")
+
+    def cursor_t() -> float:
+        x, *cols = (np.asarray(c) for c in studio.timeline.chart.data)
+        return float(x[np.argmax(cols[studio.chart._cursor_col])])  # noqa: SLF001
+
+    eventually(lambda: cursor_t() == pytest.approx(3.0), what="the cursor at 3 s")
+    eventually(lambda: "t =   3.00" in studio.timeline.readout.content, what="the readout")
