@@ -64,3 +64,52 @@ def test_page_shows_the_scene_panels_and_follows_the_timeline(studio, tmp_path):
             assert changed.mean() > 0.002, "the scene did not change when the timeline moved"
         finally:
             browser.close()
+
+
+def test_api_docs_render_offline(tmp_path):
+    """/docs and /redoc draw the API in chromium with every request outside loopback refused."""
+    import socket
+    import threading
+
+    import uvicorn
+    from playwright.sync_api import sync_playwright
+
+    from server.app import create_app
+    from server.settings import Settings
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    app = create_app(Settings(data_dir=tmp_path, max_workers=1))
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    eventually(lambda: server.started, timeout=30, what="the API server")
+    outside: list[str] = []
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=["--no-sandbox"])
+            page = browser.new_page()
+
+            def only_loopback(route) -> None:
+                if route.request.url.startswith(f"http://127.0.0.1:{port}/"):
+                    route.continue_()
+                else:  # no internet here: what a CDN asset would meet
+                    outside.append(route.request.url)
+                    route.abort()
+
+            page.route("**/*", only_loopback)
+            page.goto(f"http://127.0.0.1:{port}/docs")
+            page.locator(".opblock").first.wait_for(timeout=60_000)
+            assert page.locator(".opblock").count() >= 10  # the operations are drawn
+            assert page.get_by_text("/api/jobs").first.is_visible()
+            page.goto(f"http://127.0.0.1:{port}/redoc")
+            page.get_by_text("DexForce Studio API").first.wait_for(timeout=60_000)
+            assert page.get_by_text("live", exact=True).first.is_visible()
+            browser.close()
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)
+    # ReDoc's bundle links its "powered by" logo from its CDN: a decorative image, absent
+    # offline; everything the pages need came from the app.
+    assert [u for u in outside if not u.endswith("/redoc/logo-mini.svg")] == []
