@@ -141,6 +141,8 @@ class LiveSnapshot:
     error: str | None = None
     warning: str | None = None
     demo_running: bool = False
+    meta: RecordingMeta | None = field(default=None, repr=False)
+    """What a recording started now would be labelled with (task, seed, init...)."""
 
 
 class LiveSession:
@@ -348,6 +350,7 @@ class LiveSession:
             last_recording=self._last_recording,
             warning=self._warning if self._writer is not None else None,
             demo_running=self._demo_until is not None,
+            meta=meta,
         )
         with self._cond:
             self._snapshot = snap

@@ -85,6 +85,14 @@ class SceneModel:
         return self.data
 
 
+def scene_key(meta: RecordingMeta) -> tuple:
+    """What a task scene shows: task, variant and initial configuration. A live scene
+    and a recording of it share the key, so loading a new live demo keeps the drawn
+    scene instead of sending every mesh again."""
+    variant = str(meta.extra.get("variant", "default"))
+    return ("task", meta.task, variant, repr(meta.extra.get("init")))
+
+
 def for_recording(meta: RecordingMeta, scene_xml: str | None) -> SceneModel | None:
     """The model a recording was made in, or None when it cannot be built (logged)."""
     variant = str(meta.extra.get("variant", "default"))
@@ -95,7 +103,7 @@ def for_recording(meta: RecordingMeta, scene_xml: str | None) -> SceneModel | No
                 env = _task_env(meta.task, variant)
                 if isinstance(init, dict):
                     env.task.reset(env.model, env.data, init)  # fixtures such as a goal marker
-                return SceneModel(env.model, ("task", meta.task, variant, repr(init)))
+                return SceneModel(env.model, scene_key(meta))
         except (DexForceError, KeyError, TypeError, ValueError) as exc:
             log.warning("cannot rebuild the %s scene (%s); trying the stored MJCF", meta.task, exc)
     if scene_xml:

@@ -31,7 +31,7 @@ from studio_ui.live_panel import LivePanel
 from studio_ui.plot import ForceChart, live_chart
 from studio_ui.recordings import RecordingsPanel
 from studio_ui.scene import ScenePanel
-from studio_ui.scene_model import SceneModel
+from studio_ui.scene_model import SceneModel, scene_key
 from studio_ui.timeline import LIVE_WINDOW_S, TimelinePanel
 from studio_ui.tracks import Playback, SceneView, Track
 from studio_ui.training import TrainingPanel
@@ -336,7 +336,7 @@ class Studio:
             threading.Thread(
                 target=self._recorded, args=(snap.last_recording,), daemon=True
             ).start()
-        key = ("live", snap.task, snap.seed)
+        key = ("live",) if snap.meta is None else scene_key(snap.meta)
         if self._live_scene is None or self._live_scene.key != key:
             self._live_scene = None if snap.model is None else SceneModel(snap.model, key)
         frame = snap.frame

@@ -27,6 +27,7 @@ from studio_ui.tracks import SPEEDS, Playback
 
 TRANSPORT = ("◀ frame (J)", "▶ play / pause (K)", "frame ▶ (L)")
 LIVE_WINDOW_S = 10.0
+TIME_DECIMALS = 2
 CHART_HEIGHT = 120
 
 
@@ -81,6 +82,7 @@ class TimelinePanel:
             max(playback.t_end, playback.t_start + 1e-3),
         )
         self.slider.step = playback.frame_dt
+        self.slider.precision = TIME_DECIMALS  # shown as 4.97, not 4.966666666666545
         self.slider.value = playback.t  # type: ignore[misc]
         self.chart.remove()
         with self.tab:

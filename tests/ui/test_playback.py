@@ -18,6 +18,7 @@ def test_loading_a_recording_sets_timeline_and_overlays(studio):
     assert not slider.disabled
     assert slider.min == pytest.approx(a["t"][0]) and slider.max == pytest.approx(a["t"][-1])
     assert slider.step == pytest.approx(1 / 30)
+    assert slider.precision == 2  # the page shows t to 2 decimals
     assert DEMO in studio.timeline.readout.content
     np.testing.assert_allclose(studio.scene.tips["ff"].position, a["x_o"][0, 0], atol=1e-6)
     np.testing.assert_allclose(
