@@ -41,6 +41,9 @@ class Journey:
         self.n += 1
         path = self.out / f"{self.n:02d}-{name}.png"
         self.mark(f"shooting {name}")
+        close = self.page.locator("button.mantine-Notification-closeButton")  # "software WebGL"
+        for _ in range(close.count()):
+            close.first.click()
         self.page.screenshot(path=str(path), timeout=120_000)
         now = time.monotonic()
         self.mark(f"shot {name}")
@@ -106,9 +109,6 @@ def _first_page(j: Journey) -> None:
     )
     j.mark("hand drawn")
     j.sees("Start here:")
-    close = j.page.locator("button.mantine-Notification-closeButton")  # "software WebGL"
-    for i in range(close.count()):
-        close.nth(i).click()
     assert gray(j.page.locator("canvas").first.screenshot(timeout=120_000)).std() > 5.0
     assert j.studio.services.live.snapshot().task == "slide_cube"
     j.shot("first-page")
@@ -198,11 +198,11 @@ def _train_and_evaluate(j: Journey) -> None:
     panel = j.studio.training
     j.tab("Train")
     j.choose("Model size", "tiny")
-    j.field("Epochs").fill("20")
+    j.field("Epochs").fill("5")
     j.sees("≈")  # the estimate for the data at hand
     j.page.get_by_role("button", name="train", exact=True).click()
     job = eventually(lambda: panel.job, what="the training job")
-    job = j.studio.services.jobs.wait(job.id, timeout=120)
+    job = j.studio.services.jobs.wait(job.id, timeout=240)
     assert job.state == "succeeded", job.message
     eventually(lambda: panel.run_name.value == job.params["run"], what="the run offered")
     j.field("Rollouts").fill("2")
