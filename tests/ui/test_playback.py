@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ui_testlib import DEMO, TASK, eventually
+from ui_testlib import DEMO, TASK, drawn, eventually
 
 from dexforce_core.control import K_F_DEFAULT
 from studio_ui.scene import FORCE_M_PER_N, MIN_ARROW_N
@@ -13,11 +13,12 @@ from studio_ui.scene import FORCE_M_PER_N, MIN_ARROW_N
 def test_loading_a_recording_sets_timeline_and_overlays(studio):
     pb = studio.load_recording(TASK, DEMO)
     a = pb.primary.arrays
-    eventually(lambda: studio.frames_drawn > 0, what="first frame")
+    eventually(lambda: drawn(studio, DEMO), what="the recording drawn")
     slider = studio.timeline.slider
     assert not slider.disabled
     assert slider.min == pytest.approx(a["t"][0]) and slider.max == pytest.approx(a["t"][-1])
     assert slider.step == pytest.approx(1 / 30)
+    assert slider.precision == 2  # the page shows t to 2 decimals
     assert DEMO in studio.timeline.readout.content
     np.testing.assert_allclose(studio.scene.tips["ff"].position, a["x_o"][0, 0], atol=1e-6)
     np.testing.assert_allclose(
@@ -31,7 +32,7 @@ def test_loading_a_recording_sets_timeline_and_overlays(studio):
 
 def test_scrubbing_moves_the_scene_to_that_frame(studio, probe):
     pb = studio.load_recording(TASK, DEMO)
-    eventually(lambda: studio.frames_drawn > 0, what="first frame")
+    eventually(lambda: drawn(studio, DEMO), what="the recording drawn")
     a = pb.primary.arrays
     i = int(np.argmax(np.linalg.norm(a["f"][:, 0], axis=-1)))  # a frame pressing on the cube
     t = float(a["t"][i])
@@ -65,7 +66,7 @@ def test_k_f_moves_targets_and_the_plot(studio, probe):
         ),
         what="targets at k_f = 0.01",
     )
-    assert studio.tuning.k_f_number.value == pytest.approx(0.01)  # the number follows
+    assert studio.tuning.k_f_field.input.value == "0.01"  # the exact field follows
     kf_col = next(k for k, s in enumerate(studio.timeline.chart.series) if "k_f|f|" in s["label"])
     data = studio.timeline.chart.data
     fmag = np.linalg.norm(a["f"][:, 0], axis=-1)
@@ -94,8 +95,8 @@ def test_annotation_is_saved_into_the_recording(studio, probe):
     probe.set_gui(studio.timeline.slider, 1.0)
     eventually(lambda: studio.playback.t == pytest.approx(1.0), what="seek")
     probe.set_gui(panel.trim_buttons, "start here")
-    eventually(lambda: panel.trim_start.value == pytest.approx(1.0), what="trim start")
-    panel.trim_end.value = 4.0
+    eventually(lambda: panel.trim_start.input.value == "1.00", what="trim start")
+    panel.trim_end.set(4.0)
     panel.label.value = "partial"
     panel.notes.value = "slipped at the end"
     panel.save()
@@ -106,3 +107,28 @@ def test_annotation_is_saved_into_the_recording(studio, probe):
     assert reader.meta.extra["notes"] == "slipped at the end"
     assert studio.playback.t == pytest.approx(1.0)  # reloaded where it was
     assert any(e.kind == "trim" for e in studio.playback.primary.events)
+
+
+def test_timeline_keys_are_not_keys_that_fields_and_sliders_use(studio):
+    """The page's hotkeys fire wherever the focus is (viser ignores them only in text
+    inputs): an arrow key on the focused k_f slider also stepped the timeline."""
+    widget_keys = {"arrowleft", "arrowright", "arrowup", "arrowdown", "home", "end", "pageup",
+                   "pagedown", "space", "enter", "tab", "backspace", "delete"}  # fmt: skip
+    hotkeys = {c._impl.props.hotkey for c in studio.timeline.commands.values()}  # noqa: SLF001
+    assert hotkeys and not hotkeys & widget_keys
+    assert all(len(k) == 1 and k.isalpha() for k in hotkeys)
+
+
+def test_the_chart_cursor_and_readout_catch_up_with_a_quick_scrub(studio, probe):
+    pb = studio.load_recording(TASK, DEMO)
+    eventually(lambda: drawn(studio, DEMO), what="the recording drawn")
+    for t in (1.0, 2.0, 3.0):  # faster than the chart's 10 Hz: the last one must show
+        probe.set_gui(studio.timeline.slider, t)
+    eventually(lambda: pb.t == pytest.approx(3.0), what="seek")
+
+    def cursor_t() -> float:
+        x, *cols = (np.asarray(c) for c in studio.timeline.chart.data)
+        return float(x[np.argmax(cols[studio.chart._cursor_col])])  # noqa: SLF001
+
+    eventually(lambda: cursor_t() == pytest.approx(3.0), what="the cursor at 3 s")
+    eventually(lambda: "t =   3.00" in studio.timeline.readout.content, what="the readout")
