@@ -18,6 +18,7 @@ from dexforce_core.errors import DexForceError
 # Modules of the library that contribute subcommands, in help order.
 COMMAND_MODULES = (
     "dexforce_core.commands.pipeline",
+    "dexforce_core.commands.recommend",
     "dexforce_core.commands.learn",
     "dexforce_core.commands.bench",
 )

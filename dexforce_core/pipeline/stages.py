@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from dexforce_core.control import K_F_DEFAULT, check_k_f, force_informed_targets
+from dexforce_core.fidelity import Forces, fidelity_report
 from dexforce_core.hand import WristCamera
 from dexforce_core.kinds import TARGET_KINDS, TargetKind
 from dexforce_core.pipeline.episodes import kinesthetic_demo, replay_targets
@@ -70,7 +71,9 @@ def replay(
     progress: Progress | None = None,
 ) -> dict:
     """Stage 2: replay a kinesthetic recording's targets with the impedance controller,
-    robot only, and record the replay (wrist images when `images`)."""
+    robot only, and record the replay (wrist images when `images`). The replay's force
+    fidelity against the demo (`dexforce_core.fidelity.fidelity_report`) goes into its
+    metadata (extra "fidelity") and the result."""
     k_f = check_k_f(k_f)
     choice("targets", targets, TARGET_KINDS)
     progress = progress or _noop
@@ -88,6 +91,9 @@ def replay(
         if camera is not None:
             camera.close()
     source = demo.id
+    fidelity = fidelity_report(
+        Forces.of(demo.arrays, meta.fingers), Forces.of(ep.arrays, ep.fingers)
+    )
     path = new_recording_file(out_dir, meta.task, "replay", meta.seed)
     write_episode(
         ep,
@@ -97,7 +103,7 @@ def replay(
         seed=meta.seed,
         source_id=source,
         k_f=k_f,
-        extra={"targets": targets},
+        extra={"targets": targets, "fidelity": fidelity},
     )
     progress(1.0, f"{ep.outcome.label}: {ep.outcome.reason}")
     return {
@@ -108,6 +114,7 @@ def replay(
         "k_f": k_f,
         "targets": targets,
         "images": images,
+        "fidelity": fidelity,
     }
 
 
@@ -129,5 +136,6 @@ def sweep(
         workers=workers,
         step=step,
         progress=progress,
+        t=demo.arrays["t"],
     )
     return {"task": demo.meta.task, "source_id": demo.id, **result}

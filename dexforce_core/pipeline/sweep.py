@@ -2,6 +2,8 @@
 
 From k_f = 0.0045, step 0.0001 down and up until a replay fails (upper cap 0.025);
 the permissible range is the contiguous run of successful replays around 0.0045.
+Every trial also measures the replay's force fidelity against the demo
+(`dexforce_core.fidelity`).
 Replays run in worker processes in batches; a batch may replay values past the first
 failure, but the range is read in order, so it never depends on the number of workers.
 """
@@ -15,7 +17,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from dexforce_core.constants import FRAME_HZ
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
+from dexforce_core.fidelity import Forces, fidelity_report
 from dexforce_core.pipeline.episodes import replay_targets
 from dexforce_core.tasks import TaskEnv
 from dexforce_core.validate import finite_float
@@ -26,14 +30,20 @@ K_F_CAP = 0.025
 _worker: dict = {}
 
 
-def _init(task: str, variant: str, init: dict, x_o: np.ndarray, f: np.ndarray) -> None:
-    _worker.update(env=TaskEnv(task, variant), init=init, x_o=x_o, f=f)
+def _init(
+    task: str, variant: str, init: dict, x_o: np.ndarray, f: np.ndarray, t: np.ndarray
+) -> None:
+    env = TaskEnv(task, variant)
+    demo = Forces(t, f, env.info.fingers)
+    _worker.update(env=env, init=init, x_o=x_o, f=f, demo=demo)
 
 
-def _trial(k_f: float) -> tuple[float, str, str]:
+def _trial(k_f: float) -> tuple[float, str, str, dict]:
+    """(k_f, outcome label, reason, fidelity report) of one replay."""
     w = _worker
     ep = replay_targets(w["env"], w["init"], force_informed_targets(w["x_o"], w["f"], k_f))
-    return k_f, ep.outcome.label, ep.outcome.reason
+    fidelity = fidelity_report(w["demo"], Forces.of(ep.arrays, ep.fingers))
+    return k_f, ep.outcome.label, ep.outcome.reason, fidelity
 
 
 def grid(direction: int, step: float = K_F_STEP) -> list[float]:
@@ -52,21 +62,25 @@ def sweep_arrays(
     workers: int | None = None,
     step: float = K_F_STEP,
     progress: Callable[[float, str], None] | None = None,
+    t: np.ndarray | None = None,
 ) -> dict:
-    """Sweep k_f for one kinesthetic demo given as arrays x_o, f (T, n, 3).
+    """Sweep k_f for one kinesthetic demo given as arrays x_o, f (T, n, 3) at times t (T,) s
+    (None: frames at 30 Hz from 0).
 
     `step` is the paper's 0.0001 m/N by default (coarser steps make quick checks).
     Returns {"k_min", "k_max" (None if 0.0045 itself fails), "default_ok", "trials":
-    [[k_f, label, reason], ...] sorted by k_f, "workers"}.
+    [[k_f, label, reason, fidelity], ...] sorted by k_f, "workers"}; `fidelity` is the
+    replay's `fidelity_report` against the demo.
     """
     workers = max(1, workers or os.cpu_count() or 1)
     step = finite_float("sweep step (m/N)", step, lo=1e-5, hi=0.01)
+    t = np.arange(len(f)) / FRAME_HZ if t is None else t
     ctx = mp.get_context("spawn")
-    trials: dict[float, tuple[str, str]] = {}
+    trials: dict[float, tuple] = {}
     with cf.ProcessPoolExecutor(
-        workers, mp_context=ctx, initializer=_init, initargs=(task, variant, init, x_o, f)
+        workers, mp_context=ctx, initializer=_init, initargs=(task, variant, init, x_o, f, t)
     ) as pool:
-        trials.update({k: (lab, why) for k, lab, why in pool.map(_trial, [K_F_DEFAULT])})
+        trials.update({k: tuple(rest) for k, *rest in pool.map(_trial, [K_F_DEFAULT])})
         ends = {}
         if trials[K_F_DEFAULT][0] == "success":
             for direction in (-1, 1):
@@ -97,8 +111,8 @@ def _walk(
     last_ok = K_F_DEFAULT
     for start in range(0, len(values), batch):
         chunk = values[start : start + batch]
-        for k, label, reason in pool.map(_trial, chunk):
-            trials[k] = (label, reason)
+        for k, *outcome in pool.map(_trial, chunk):
+            trials[k] = tuple(outcome)
         for k in chunk:
             if trials[k][0] != "success":
                 return last_ok

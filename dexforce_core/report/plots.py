@@ -1,4 +1,5 @@
-"""Figures like the paper's: outcome bars per policy, k_f permissible ranges per task."""
+"""Figures like the paper's: outcome bars per policy, k_f permissible ranges per task, and
+the force error of replays against k_f per task."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from dexforce_core.constants import K_P_DEFAULT  # noqa: E402
 from dexforce_core.control import K_F_DEFAULT  # noqa: E402
 from dexforce_core.report.stats import Counts  # noqa: E402
 
@@ -71,6 +74,44 @@ def kf_ranges(rows: Mapping[str, Mapping[str, float | None]], path: Path | str) 
     ax.legend(fontsize=8, frameon=False)
     ax.spines[["top", "right"]].set_visible(False)
     return _save(fig, path)
+
+
+def force_error_curves(results: Mapping[str, Mapping], path: Path | str) -> Path:
+    """One panel per task: the median relative force error of the replays against k_f
+    (quartile band, filled dots where every swept demo succeeded), the ranges'
+    intersection shaded, 0.0045 (red), 1/k_p (grey) and the recommendation (green).
+    `results` maps a title to a `pipeline.recommend` result."""
+    names = list(results)
+    cols = min(4, max(1, len(names)))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 2.7 * rows), dpi=120, squeeze=False)
+    for ax, name in zip(axes.ravel(), names, strict=False):
+        _error_panel(ax, name, results[name])
+    for ax in axes.ravel()[len(names) :]:
+        ax.set_visible(False)
+    axes[0, 0].legend(fontsize=6, frameon=False, loc="upper left")
+    return _save(fig, path)
+
+
+def _error_panel(ax: Axes, name: str, r: Mapping) -> None:
+    curve = [row for row in r["curve"] if row[1] is not None]
+    k = [row[0] for row in curve]
+    ax.fill_between(k, [c[2] for c in curve], [c[3] for c in curve], color="#4a7fc1", alpha=0.25)
+    ax.plot(k, [c[1] for c in curve], color="#4a7fc1", lw=1.2, label="median force error")
+    all_ok = [c for c in curve if c[5] == c[4]]
+    ax.plot([c[0] for c in all_ok], [c[1] for c in all_ok], "o", color="#4a7fc1", ms=2.5)
+    if r.get("intersection"):
+        ax.axvspan(*r["intersection"], color="#2e9e44", alpha=0.12, label="ranges' intersection")
+    ax.axvline(K_F_DEFAULT, color="r", lw=1, label=f"k_f = {K_F_DEFAULT}")
+    ax.axvline(1 / K_P_DEFAULT, color="0.4", lw=1, ls="--", label="1 / k_p")
+    if r.get("recommended") is not None:
+        ax.axvline(r["recommended"], color="#2e9e44", lw=1.5, ls=":", label="recommended")
+    ax.set_title(f"{name} ({r['n_demos']} demos)", fontsize=8)
+    ax.set_xlabel("k_f (m/N)", fontsize=7)
+    ax.set_ylabel("|f_replay - f_demo| / |f_demo| (RMS)", fontsize=6)
+    ax.set_ylim(bottom=0)
+    ax.tick_params(labelsize=6)
+    ax.spines[["top", "right"]].set_visible(False)
 
 
 def _save(fig: Figure, path: Path | str) -> Path:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dexforce_core.errors import ConfigError
+from dexforce_core.fidelity import Forces, force_error, force_fidelity
 from dexforce_core.pipeline import collect, kinesthetic_demo, replay, replay_targets, sweep
 from dexforce_core.recording import RecordingReader
 from dexforce_core.tasks import TaskEnv
@@ -52,6 +53,14 @@ def test_replay_records_stage2_with_images(demo_file, tmp_path):
     np.testing.assert_allclose(
         reader.arrays()["targets"], src["x_o"] + 0.0045 * src["f"], atol=1e-9
     )
+    # The fidelity against the demo, in the job's JSON and the replay's metadata alike.
+    fid = result["fidelity"]
+    assert fid == reader.meta.extra["fidelity"] and fid["available"]
+    expected = force_fidelity(
+        Forces.of(src, ("ff",)), Forces.of(reader.arrays(), reader.meta.fingers)
+    )
+    assert fid["overall"]["rel_error"] == pytest.approx(expected.overall.rel_error, abs=1e-6)
+    assert fid["fingers"]["ff"]["rms_error_n"] > 0 and 0.5 < fid["overall"]["contact_iou"] <= 1
 
 
 def test_replay_observed_targets_fails(demo_file, tmp_path):
@@ -70,8 +79,12 @@ def test_sweep_range_contains_default_and_excludes_zero(demo_file):
     result = sweep(demo_file[1], workers=2, step=0.001)
     assert result["default_ok"]
     assert 0 < result["k_min"] <= 0.0045 <= result["k_max"] < 0.025
-    labels = {round(k, 4): lab for k, lab, _ in result["trials"]}
+    labels = {round(k, 4): lab for k, lab, *_ in result["trials"]}
     assert labels[0.0045] == "success"
+    errors = {round(k, 4): force_error(fid) for k, _, _, fid in result["trials"]}
+    assert all(e is not None and e > 0 for e in errors.values())
+    # x_f = x_o + k_f f with k_f > 1/k_p overshoots the demo's forces: more k_f, more error.
+    assert errors[0.0045] < errors[0.0065] < errors[0.0085]
 
 
 def test_sweep_independent_of_workers(demo_file):

@@ -1,0 +1,77 @@
+"""`dexforce recommend TASK`: a recommended k_f from the task's demos; prints JSON last."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from dexforce_core.commands.pipeline import run_with_bar
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "recommend",
+        help="sweep k_f on a task's demos: ranges' intersection, centre, force-error minimum",
+    )
+    p.add_argument("task")
+    p.add_argument("--n", type=int, default=10, help="successful demos to sweep (first by id)")
+    p.add_argument(
+        "--step",
+        type=float,
+        default=None,
+        help="k_f step, m/N (default 0.0005; the paper's 0.0001)",
+    )
+    p.add_argument("--variant", default="default", help="demos of this task variant")
+    p.add_argument("--data-dir", type=Path, default=Path("recordings"))
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--plot", type=Path, help="also draw force error against k_f to this PNG")
+    p.set_defaults(func=_recommend)
+
+
+def _recommend(args: argparse.Namespace) -> int:
+    from dexforce_core.pipeline import recommend
+
+    kwargs = {"n": args.n, "variant": args.variant, "workers": args.workers}
+    if args.step is not None:
+        kwargs["step"] = args.step
+    result = run_with_bar(f"recommend {args.task}", recommend, args.task, args.data_dir, **kwargs)
+    print(summary(result), file=sys.stderr)
+    if args.plot:
+        from dexforce_core.report import force_error_curves
+
+        force_error_curves({f"{args.task} ({args.variant})": result}, args.plot)
+    print(json.dumps(result))
+    return 0
+
+
+def summary(r: dict) -> str:
+    """A few lines for people: the range, centre, recommendation and fidelity."""
+    lines = [
+        f"{r['task']} ({r['variant']}): {r['n_demos']} demos, step {r['step']:g} m/N"
+        + (" (from the cache)" if r.get("cached") else "")
+    ]
+    if r["intersection"] is None:
+        lines.append("  no permissible k_f: every demo's replay fails at 0.0045")
+    else:
+        lo, hi = r["intersection"]
+        lines.append(f"  ranges' intersection [{lo:g}, {hi:g}] m/N, centre {r['centre']:g}")
+        lines.append(f"  force-error minimum (recommended): {r['recommended']}")
+    for name, key in (
+        ("0.0045", "fidelity_at_default"),
+        ("recommended", "fidelity_at_recommended"),
+    ):
+        fig = r.get(key)
+        if fig:
+            lines.append(
+                f"  at {name}: force error {_pct(fig['rel_error'])}, RMS {fig['rms_error_n']} N, "
+                f"contact IoU {fig['contact_iou']}, peak ratio {fig['peak_ratio']}"
+            )
+    if r["excluded"]:
+        lines.append(f"  fail at 0.0045 (no range): {', '.join(r['excluded'])}")
+    return "\n".join(lines)
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:.0f}%"
