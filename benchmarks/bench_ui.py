@@ -105,6 +105,7 @@ def updates_per_s(probe, seconds: float, during=None) -> float:
 
 def run(minutes: float) -> dict:
     from studio_ui.app import standalone_studio
+
     sys.path.insert(0, str(REPO / "tests" / "ui"))  # the test suite's websocket client
     from viser_probe import ViserProbe
 

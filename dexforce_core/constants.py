@@ -23,3 +23,7 @@ K_V_DEFAULT = 2.0
 
 CONTACT_THRESHOLD_N = 0.55
 """|f| above which a fingertip counts as in contact (the paper's binary-contact signal)."""
+
+RECOMMEND_K_F_STEP = 0.0005
+"""m/N: the k_f step `dexforce recommend` sweeps with by default (5x the paper's 0.0001,
+so ten demos of a task take minutes rather than an hour)."""

@@ -11,6 +11,8 @@ store lists them):
 - collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir, variant)`
 - replay   `dexforce_core.pipeline:replay(recording, out_dir, k_f, targets, images)`
 - sweep    `dexforce_core.pipeline:sweep(recording, workers)`
+- recommend `dexforce_core.pipeline:recommend(task, data_dir, n, step, variant, workers)`:
+           the task's demos under the data dir; cached in `<task>/recommend.json`
 - train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
            epochs, seed, resume, size, batch_size, goal)`: recordings = Stage-2 paths,
            out_dir = policies/<run>
@@ -29,7 +31,7 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
-from dexforce_core.constants import K_F_DEFAULT
+from dexforce_core.constants import K_F_DEFAULT, RECOMMEND_K_F_STEP
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
 from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
@@ -97,11 +99,15 @@ class CollectParams(_Params):
 
     @model_validator(mode="after")
     def _known_variant(self) -> CollectParams:
-        variants = known_tasks().get(self.task, ())
-        if self.variant not in variants:
-            allowed = ", ".join(variants)
-            raise ValueError(f"unknown variant {self.variant!r} of {self.task}; allowed: {allowed}")
+        _check_variant(self.task, self.variant)
         return self
+
+
+def _check_variant(task: str, variant: str) -> None:
+    variants = known_tasks().get(task, ())
+    if variant not in variants:
+        allowed = ", ".join(variants)
+        raise ValueError(f"unknown variant {variant!r} of {task}; allowed: {allowed}")
 
 
 class ReplayParams(_Params):
@@ -118,6 +124,23 @@ class SweepParams(_Params):
 
     recording: RecordingRef
     workers: int | None = Field(None, ge=1, le=256)
+
+
+class RecommendParams(_Params):
+    """A recommended k_f for `task` from up to `n` of its successful demos (cached)."""
+
+    task: TaskName
+    n: int = Field(10, ge=1, le=1000, description="demos to sweep (the first by id)")
+    step: float = Field(
+        RECOMMEND_K_F_STEP, ge=0.0001, le=0.005, allow_inf_nan=False, description="k_f step, m/N"
+    )
+    variant: Name = "default"
+    workers: int | None = Field(None, ge=1, le=256)
+
+    @model_validator(mode="after")
+    def _known_variant(self) -> RecommendParams:
+        _check_variant(self.task, self.variant)
+        return self
 
 
 class TrainParams(_Params):
@@ -222,6 +245,13 @@ def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
     return {"recording": _recording(ctx.data_dir, p.recording), "workers": p.workers}
 
 
+def _recommend(p: RecommendParams, ctx: JobContext) -> dict[str, Any]:
+    if not ctx.recordings(p.task, "kinesthetic"):
+        raise ConfigError(f"no kinesthetic demos of task {p.task!r} to recommend k_f from")
+    fields = ("task", "n", "step", "variant", "workers")
+    return {"data_dir": ctx.data_dir, **{f: getattr(p, f) for f in fields}}
+
+
 def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
     if p.recordings is None:
         paths = ctx.recordings(p.task, "replay")
@@ -257,7 +287,7 @@ def _evaluate(p: EvaluateParams, ctx: JobContext) -> dict[str, Any]:
 
 
 def default_kinds() -> JobKinds:
-    """The built-in kinds: collect, replay, sweep, train, evaluate."""
+    """The built-in kinds: collect, replay, sweep, recommend, train, evaluate."""
     return JobKinds(
         (
             JobKind(
@@ -272,6 +302,13 @@ def default_kinds() -> JobKinds:
             ),
             JobKind(
                 "sweep", SweepParams, "dexforce_core.pipeline:sweep", _sweep, "k_f sensitivity"
+            ),
+            JobKind(
+                "recommend",
+                RecommendParams,
+                "dexforce_core.pipeline:recommend",
+                _recommend,
+                "recommended k_f",
             ),
             JobKind(
                 "train",

@@ -10,7 +10,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from dexforce_core.kinds import OutcomeLabel as Label
 from server.jobdb import JobRecord, JobState
@@ -107,9 +107,44 @@ class EventOut(BaseModel):
     kind: str
 
 
+class FidelityFiguresOut(BaseModel):
+    rms_error_n: float | None = Field(
+        description="RMS of |f_replay - f_demo| over the frames where either is in contact, N"
+    )
+    rel_error: float | None = Field(description="rms_error_n / RMS |f_demo| over those frames")
+    contact_iou: float | None = Field(
+        description="intersection over union of the contact frames (|f| > 0.55 N)"
+    )
+    peak_ratio: float | None = Field(description="max |f_replay| / max |f_demo|")
+    contact_frames: int = Field(description="frames where either is in contact")
+
+
+class FidelityOut(BaseModel):
+    """A replay's force fidelity against its demo, per finger and pooled, on the common
+    time grid; `available` false with the `reason` when the demo cannot be compared."""
+
+    available: bool
+    reason: str | None = None
+    rate_hz: float | None = None
+    n_frames: int | None = None
+    duration_s: float | None = None
+    overall: FidelityFiguresOut | None = None
+    fingers: dict[str, FidelityFiguresOut] | None = None
+
+    @classmethod
+    def from_report(cls, report: dict[str, Any]) -> FidelityOut:
+        try:
+            return cls.model_validate(report)
+        except ValidationError:  # e.g. hand-edited metadata: say so, never a 500
+            return cls(available=False, reason="the stored fidelity report is malformed")
+
+
 class RecordingDetail(RecordingOut):
     meta: RecordingMetaOut
     events: list[EventOut]
+    fidelity: FidelityOut | None = Field(
+        None, description="replays only: force fidelity against the source demo"
+    )
 
 
 class EventIn(_In):

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from dexforce_core.commands.pipeline import run_with_bar
+from dexforce_core.constants import RECOMMEND_K_F_STEP
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,8 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--step",
         type=float,
-        default=None,
-        help="k_f step, m/N (default 0.0005; the paper's 0.0001)",
+        default=RECOMMEND_K_F_STEP,
+        help="k_f step, m/N (default %(default)s; the paper's 0.0001 takes 5x longer)",
     )
     p.add_argument("--variant", default="default", help="demos of this task variant")
     p.add_argument("--data-dir", type=Path, default=Path("recordings"))
@@ -33,10 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _recommend(args: argparse.Namespace) -> int:
     from dexforce_core.pipeline import recommend
 
-    kwargs = {"n": args.n, "variant": args.variant, "workers": args.workers}
-    if args.step is not None:
-        kwargs["step"] = args.step
-    result = run_with_bar(f"recommend {args.task}", recommend, args.task, args.data_dir, **kwargs)
+    result = run_with_bar(
+        f"recommend {args.task}", recommend, args.task, args.data_dir,
+        n=args.n, step=args.step, variant=args.variant, workers=args.workers,
+    )  # fmt: skip
     print(summary(result), file=sys.stderr)
     if args.plot:
         from dexforce_core.report import force_error_curves

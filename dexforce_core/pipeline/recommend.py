@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dexforce_core.constants import K_F_DEFAULT
+from dexforce_core.constants import K_F_DEFAULT, RECOMMEND_K_F_STEP
 from dexforce_core.errors import ConfigError
 from dexforce_core.fidelity import force_error
 from dexforce_core.pipeline import recommend_cache as cache
@@ -34,7 +34,7 @@ from dexforce_core.recording.reader import read_meta
 from dexforce_core.tasks import get_task
 from dexforce_core.validate import check_int, choice, finite_float
 
-RECOMMEND_STEP = 0.0005
+RECOMMEND_STEP = RECOMMEND_K_F_STEP
 MAX_DEMOS = 1000
 FIGURES = ("rel_error", "rms_error_n", "contact_iou", "peak_ratio")
 Progress = Callable[[float, str], None]

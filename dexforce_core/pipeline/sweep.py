@@ -47,8 +47,10 @@ def _trial(k_f: float) -> tuple[float, str, str, dict]:
 
 
 def grid(direction: int, step: float = K_F_STEP) -> list[float]:
-    """k_f values from the default outwards: down to 0 (inclusive) or up to the cap."""
-    n = int(round((K_F_DEFAULT if direction < 0 else K_F_CAP - K_F_DEFAULT) / step))
+    """k_f values from the default outwards: down to 0 (inclusive) or up to the cap, never
+    past either (a step that does not divide the span stops short of it)."""
+    span = K_F_DEFAULT if direction < 0 else K_F_CAP - K_F_DEFAULT
+    n = int(np.floor(span / step + 1e-9))
     return [round(K_F_DEFAULT + direction * step * i, 6) for i in range(1, n + 1)]
 
 

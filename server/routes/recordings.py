@@ -1,4 +1,5 @@
-"""/api/recordings: list, metadata, download, upload, delete, annotate, frames, targets.
+"""/api/recordings: list, metadata (a replay's with its force fidelity), download, upload,
+delete, annotate, frames, targets.
 
 Recordings are named by `{task}/{id}`; a name that is not an id is simply not found
 (404), so traversal payloads never reach the file system (see `server.paths`).
@@ -23,6 +24,7 @@ from server.paths import NAME_PATTERN
 from server.schemas import (
     AnnotateIn,
     EventOut,
+    FidelityOut,
     FramesOut,
     RecordingDetail,
     RecordingMetaOut,
@@ -85,10 +87,12 @@ def get_recording(task: str, rec_id: str, store: StoreDep) -> RecordingDetail:
     info = store.info(task, rec_id)
     events = store.reader(task, rec_id).events()
     meta = RecordingMetaOut.model_validate(info.meta, from_attributes=True)
+    fidelity = store.fidelity(task, rec_id)
     return RecordingDetail(
         **RecordingOut.from_info(info).model_dump(),
         meta=meta,
         events=[EventOut.model_validate(e, from_attributes=True) for e in events],
+        fidelity=None if fidelity is None else FidelityOut.from_report(fidelity),
     )
 
 

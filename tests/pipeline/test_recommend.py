@@ -13,6 +13,7 @@ from dexforce_core.errors import ConfigError
 from dexforce_core.pipeline import collect, recommend, replay
 from dexforce_core.pipeline import recommend_cache as cache
 from dexforce_core.pipeline.recommend import pick_demos
+from dexforce_core.pipeline.sweep import K_F_CAP, grid
 from dexforce_core.recording import annotate
 from dexforce_core.report import force_error_curves
 
@@ -106,3 +107,10 @@ def test_cache_survives_a_corrupt_file_and_keys_on_the_demos(tmp_path):
     assert cache.lookup(tmp_path, "slide_cube", key) == {"recommended": 0.004}
     assert cache.lookup(tmp_path, "slide_cube", other) is None
     assert [p.name for p in path.parent.iterdir()] == [cache.CACHE_NAME]  # no temp left
+
+
+@pytest.mark.parametrize("step", [0.0001, 0.0005, 0.0007, 0.003, 0.005])
+def test_sweep_grids_stay_within_zero_and_the_cap(step):
+    down, up = grid(-1, step), grid(1, step)
+    assert all(k >= 0 for k in down) and all(k <= K_F_CAP for k in up)
+    assert len(down) == int(0.0045 / step + 1e-9) and len(up) == int(0.0205 / step + 1e-9)

@@ -19,10 +19,13 @@ def make_recording(
     n: int = 90,
     success: str | None = None,
     fingers: tuple[str, ...] = ("ff",),
+    force_n: float = 1.0,
+    source_id: str | None = None,
 ) -> Path:
-    """A real recording of `n` frames at 30 Hz: the fingertip moves along x pressing 1 N down."""
+    """A real recording of `n` frames at 30 Hz: the fingertip moves along x pressing
+    `force_n` N down."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    meta = RecordingMeta(task=task, seed=0, stage=stage, fingers=fingers)
+    meta = RecordingMeta(task=task, seed=0, stage=stage, fingers=fingers, source_id=source_id)
     k = len(fingers)
     with RecordingWriter(path, meta, joint_names=JOINTS, scene_xml="<mujoco/>") as w:
         for i in range(n):
@@ -31,7 +34,7 @@ def make_recording(
                 Frame(
                     t=t,
                     x_o=np.tile([0.01 * i, 0.0, 0.1], (k, 1)),
-                    f=np.tile([0.0, 0.0, -1.0], (k, 1)),
+                    f=np.tile([0.0, 0.0, -force_n], (k, 1)),
                     moment=np.zeros((k, 3)),
                     contact=np.ones(k, dtype=bool),
                     q=np.array([0.1 * t, 0.0]),

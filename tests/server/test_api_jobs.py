@@ -49,6 +49,8 @@ def test_collect_then_replay_through_the_api(client) -> None:
     (made,) = result["outputs"]["recordings"]
     stored = client.get(f"/api/recordings/slide_cube/{made['id']}").json()
     assert stored["stage"] == "replay" and stored["source_id"] == demo["id"]
+    assert result["fidelity"]["available"]
+    assert stored["fidelity"] == {"reason": None, **result["fidelity"]}  # the stored report
     listed = client.get("/api/jobs", params={"kind": "replay"}).json()
     assert [j["id"] for j in listed] == [replay["id"]]
     if result["outcome"] != "success":
@@ -116,6 +118,11 @@ BAD_PARAMS = [
     ("collect", {"task": "slide_cube", "variant": "heavy"}),
     ("collect", {"task": "slide_cube", "typo": 1}),
     ("sweep", {"recording": {"task": "slide_cube", "id": "x"}, "workers": 0}),
+    ("recommend", {"task": "slide_cube", "step": 0.0}),
+    ("recommend", {"task": "slide_cube", "step": "NaN"}),
+    ("recommend", {"task": "slide_cube", "variant": "ood"}),
+    ("recommend", {"task": "slide_cube", "n": 0}),
+    ("recommend", {"task": "slide_cube"}),  # no demos yet
     ("train", {"task": "slide_cube", "epochs": 0}),
     ("train", {"task": "slide_cube"}),  # no Stage-2 recordings yet
     ("evaluate", {"run": "no-such-run"}),
@@ -143,5 +150,23 @@ def test_unknown_task_lists_the_known_ones(client) -> None:
 
 def test_job_kinds_are_listed_with_their_schemas(client) -> None:
     kinds = {k["name"]: k for k in client.get("/api/jobs/kinds").json()}
-    assert set(kinds) == {"collect", "replay", "sweep", "train", "evaluate"}
+    assert set(kinds) == {"collect", "replay", "sweep", "recommend", "train", "evaluate"}
     assert kinds["replay"]["params_schema"]["properties"]["k_f"]["maximum"] == 0.05
+
+
+def test_recommend_job_then_the_same_from_the_cache(client, data_dir) -> None:
+    from dexforce_core.pipeline import collect
+
+    assert collect("slide_cube", 1, 0, data_dir)["succeeded"] == 1
+    params = {"task": "slide_cube", "n": 1, "step": 0.004, "workers": 2}
+    jobs = []
+    for _ in range(2):
+        r = client.post("/api/jobs", json={"kind": "recommend", "params": params})
+        assert r.status_code == 202, r.text
+        jobs.append(_wait(client, r.json()["id"], timeout=180))
+    first, second = (j["result"] for j in jobs)
+    assert all(j["state"] == "succeeded" and j["progress"] == 1.0 for j in jobs)
+    lo, hi = first["intersection"]
+    assert lo <= first["recommended"] <= hi and first["n_demos"] == 1
+    assert (first["cached"], second["cached"]) == (False, True)
+    assert second["recommended"] == first["recommended"]
