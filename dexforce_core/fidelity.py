@@ -22,13 +22,17 @@ is None where it is undefined (no contact: no C; a demo that never pushes: no ra
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dexforce_core.errors import ConfigError
+from dexforce_core.errors import ConfigError, DexForceError
 from dexforce_core.hand import in_contact
+
+if TYPE_CHECKING:
+    from dexforce_core.recording import RecordingMeta
 
 MIN_COVERAGE = 0.9
 """The replay must span this fraction of the demo's duration to be compared."""
@@ -116,6 +120,25 @@ def fidelity_report(demo: Forces, replay: Forces) -> dict:
         return force_fidelity(demo, replay).to_dict()
     except ConfigError as exc:
         return unavailable(str(exc))
+
+
+def replay_fidelity(meta: RecordingMeta, pair: Callable[[], tuple[Forces, Forces]]) -> dict | None:
+    """A recording's fidelity report: None unless it is a replay; the report stored in its
+    metadata (extra "fidelity") when it has one; else measured on `pair()` -> (demo,
+    replay) forces, and `unavailable(reason)` when `pair` raises a DexForceError (the
+    demo cannot be found or read)."""
+    if meta.stage != "replay":
+        return None
+    stored = meta.extra.get("fidelity")
+    if isinstance(stored, dict) and "available" in stored:
+        return stored
+    if not meta.source_id:
+        return unavailable("the replay names no source demo (metadata source_id)")
+    try:
+        demo, replay = pair()
+    except DexForceError as exc:
+        return unavailable(f"its demo {meta.task}/{meta.source_id} cannot be read: {exc}")
+    return fidelity_report(demo, replay)
 
 
 def force_error(report: Mapping | None) -> float | None:

@@ -27,7 +27,7 @@ import numpy as np
 
 from dexforce_core.control import force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, RecordingError
-from dexforce_core.fidelity import Forces, fidelity_report, unavailable
+from dexforce_core.fidelity import Forces, replay_fidelity
 from dexforce_core.kinds import OutcomeLabel
 from dexforce_core.recording import (
     Annotation,
@@ -197,26 +197,18 @@ class RecordingStore:
         }
 
     def fidelity(self, task: str, rec_id: str) -> dict[str, Any] | None:
-        """A replay's force fidelity against its demo (`dexforce_core.fidelity`): the
-        report stored when it was replayed, else measured now against the demo named by
-        its `source_id`; `unavailable(reason)` when that demo cannot be read. None for a
-        recording that is not a replay."""
+        """A replay's force fidelity against the demo its `source_id` names, in this
+        store (`dexforce_core.fidelity.replay_fidelity`); None for other recordings."""
         meta = self.info(task, rec_id).meta
-        if meta.stage != "replay":
-            return None
-        stored = meta.extra.get("fidelity")
-        if isinstance(stored, dict) and "available" in stored:
-            return stored
-        if not meta.source_id:
-            return unavailable("the replay names no source demo (metadata source_id)")
-        try:
-            demo = self.reader(task, meta.source_id)
-        except DexForceError as exc:
-            return unavailable(f"its demo {task}/{meta.source_id} cannot be read: {exc}")
-        replay = self.reader(task, rec_id)
-        return fidelity_report(
-            Forces.of(demo.arrays(), demo.meta.fingers), Forces.of(replay.arrays(), meta.fingers)
-        )
+
+        def pair() -> tuple[Forces, Forces]:
+            demo, replay = self.reader(task, meta.source_id or ""), self.reader(task, rec_id)
+            return (
+                Forces.of(demo.arrays(), demo.meta.fingers),
+                Forces.of(replay.arrays(), replay.meta.fingers),
+            )
+
+        return replay_fidelity(meta, pair)
 
     # -- changing ----------------------------------------------------------------------
 

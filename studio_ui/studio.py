@@ -27,6 +27,7 @@ from studio_ui.annotate import AnnotatePanel
 from studio_ui.frame_loop import FrameLoop
 from studio_ui.live_panel import LivePanel
 from studio_ui.plot import ForceChart, live_chart
+from studio_ui.recommend import RecommendPanel
 from studio_ui.recordings import RecordingsPanel
 from studio_ui.scene import ScenePanel
 from studio_ui.scene_model import SceneModel
@@ -99,6 +100,10 @@ class Studio:
             self.live = LivePanel(self.server, s.live, self.activate_live, self._recorded)
         with tabs.add_tab("k_f & Stage 2", viser.Icon.ADJUSTMENTS_HORIZONTAL):
             self.tuning = TuningPanel(self.server, s.jobs, self)
+            with gui.add_folder("Recommended k_f"):
+                self.recommend = RecommendPanel(
+                    self.server, s.jobs, s.store.data_dir, self.tuning.set_k_f
+                )
         with tabs.add_tab("Annotate", viser.Icon.TAG):
             self.annotate = AnnotatePanel(self.server, s.store, self)
         with tabs.add_tab("Train", viser.Icon.BRAIN):
@@ -132,6 +137,7 @@ class Studio:
             self.playback, self.mode, self._fresh = playback, "recording", True
         self._pause_live()
         self.annotate.show_track(primary)
+        self.recommend.show_task(task, str(primary.meta.extra.get("variant", "default")))
         self.recordings.refresh(select=(task, rec_id))
         self.loop.wake()
         log.info(

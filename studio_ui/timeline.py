@@ -2,8 +2,10 @@
 
 Slider over the recording's time, transport (frame back, play/pause, frame forward),
 speed 0.25x-4x, loop, hotkeys (space, left/right arrows), a readout and the uPlot chart
-of per-finger |f| with the cursor and the contact / event bands (`studio_ui.plot`). In
-live teaching the slider is disabled and the chart rolls over the last LIVE_WINDOW_S.
+of per-finger |f| with the cursor and the contact / event bands (`studio_ui.plot`); a
+replay shown beside its demo has both stages' |f| per finger overlaid and its force
+fidelity in the readout. In live teaching the slider is disabled and the chart rolls
+over the last LIVE_WINDOW_S.
 
 User actions go to a `TimelineController` (the studio), which changes its state and
 wakes the frame thread; the frame thread calls `show_*` inside its atomic block.
@@ -36,6 +38,27 @@ def speed_label(speed: float) -> str:
     return f"{speed:g}x"
 
 
+def fidelity_line(report: dict | None) -> str:
+    """The readout's fidelity line for a `fidelity_report` (empty without a replay)."""
+    if report is None:
+        return ""
+    if not report.get("available"):
+        return f"force fidelity unavailable: {report.get('reason', '')}"
+    parts = [f"**{name}** {_figures(fig)}" for name, fig in report["fingers"].items()]
+    return "force fidelity vs demo: " + " · ".join(parts)
+
+
+def _figures(fig: dict) -> str:
+    def num(key: str, fmt: str) -> str:
+        value = fig.get(key)
+        return "n/a" if value is None else format(value, fmt)
+
+    return (
+        f"RMS err {num('rms_error_n', '.2f')} N ({num('rel_error', '.0%')}), "
+        f"contact IoU {num('contact_iou', '.2f')}, peak ratio {num('peak_ratio', '.2f')}"
+    )
+
+
 class TimelinePanel:
     """The timeline's handles; see the module docstring."""
 
@@ -53,6 +76,7 @@ class TimelinePanel:
             self.speed = gui.add_button_group("Speed", tuple(speed_label(s) for s in SPEEDS))
             self.loop = gui.add_checkbox("Loop", initial_value=False)
             self._chart_order: float | None = None
+            self._fidelity = ""
             self.chart = self._new_chart(
                 (np.zeros(2), np.zeros(2)), ({"label": "t (s)"}, {"label": "|f| (N)"}), None,
                 chart_scales((0.0, 1.0)), chart_axes(False),
@@ -76,6 +100,7 @@ class TimelinePanel:
         )
         self.slider.step = playback.frame_dt
         self.slider.value = playback.t  # type: ignore[misc]
+        self._fidelity = fidelity_line(playback.fidelity())
         self.chart.remove()
         with self.tab:
             self.chart = self._new_chart(
@@ -102,6 +127,7 @@ class TimelinePanel:
             f"**{p.name}** · {p.stage} · {p.meta.success or 'unlabelled'}{pair}  \n"
             f"t = {playback.t:6.2f} / {playback.t_end:.2f} s · frame {i + 1}/{len(p.t)} · "
             f"{state} at {speed_label(playback.speed)}"
+            + (f"  \n{self._fidelity}" if self._fidelity else "")
         )
 
     def show_live(self, data, series, bands, scales, sim_time: float, status: str) -> None:

@@ -25,6 +25,8 @@ import mujoco
 import numpy as np
 
 from dexforce_core.control import force_informed_targets
+from dexforce_core.errors import NotFoundError
+from dexforce_core.fidelity import Forces, replay_fidelity
 from dexforce_core.recording import Annotation, RecordingMeta, RecordingReader
 from studio_ui.scene_model import SceneModel, for_recording
 
@@ -148,6 +150,26 @@ class Playback:
             if track is not None and track.stage == "kinesthetic":
                 return track
         return None
+
+    def fidelity(self) -> dict | None:
+        """The force fidelity of the pair's replay against its demo (`replay_fidelity`:
+        stored, else measured on the two tracks); None without a replay."""
+        replay = next(
+            (t for t in (self.primary, self.companion) if t is not None and t.stage == "replay"),
+            None,
+        )
+        if replay is None:
+            return None
+        demo = self.stage1
+
+        def pair() -> tuple[Forces, Forces]:
+            if demo is None or demo.id != replay.meta.source_id:
+                raise NotFoundError(
+                    "it is not loaded (missing from the data folder, or unreadable)"
+                )
+            return Forces.of(demo.arrays, demo.fingers), Forces.of(replay.arrays, replay.fingers)
+
+        return replay_fidelity(replay.meta, pair)
 
     @property
     def frame_dt(self) -> float:

@@ -5,8 +5,8 @@
 - "Run Stage 2" submits a `replay` job of the loaded Stage-1 demo with the current
   k_f; when it succeeds the outcome is shown and the replay is loaded together with
   its source, so both play on one timeline.
-- "Sweep k_f" submits a `sweep` job and plots each trial's outcome against k_f with
-  the permissible range it found.
+- "Sweep k_f" submits a `sweep` job and plots each trial's outcome and force error
+  (`dexforce_core.fidelity.force_error`) against k_f with the permissible range it found.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import viser.uplot as up
 
 from dexforce_core.control import K_F_DEFAULT, K_F_RANGE
 from dexforce_core.errors import DexForceError
+from dexforce_core.fidelity import force_error
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
 from studio_ui.jobs_view import JobProgress, watch
@@ -80,6 +81,10 @@ class TuningPanel:
         @self.sweep_button.on_click
         def _(_event) -> None:
             self.run_sweep()
+
+    def set_k_f(self, k_f: float) -> None:
+        """Set k_f (m/N) as a user would: both inputs, the targets and the chart follow."""
+        self._set_k_f(k_f)
 
     def _set_k_f(self, k_f: float) -> None:
         k_f = float(np.clip(k_f, *K_F_RANGE))
@@ -153,13 +158,23 @@ class TuningPanel:
         x = np.array([float(r[0]) for r in trials])
         score = np.array([SCORE.get(r[1], 0.0) for r in trials])
         inside = ((x >= (k_min or 0)) & (x <= (k_max if k_max is not None else -1))).astype(float)
-        data = (x, score, np.zeros(len(x)), inside)
+        error = np.array([_error(r) for r in trials])  # NaN: no fidelity (uPlot skips it)
+        if np.isfinite(error).any():
+            i = int(np.nanargmin(error))
+            self.sweep_result.content += f"  \nleast force error {error[i]:.0%} at k_f = {x[i]:g}"
+        data = (x, score, np.zeros(len(x)), inside, error)
         series: tuple[up.Series, ...] = (
             {"label": "k_f (m/N)"},
             {"label": "outcome (1 success, 0.5 partial, 0 failure)", "stroke": "#2f6fe4",
              "width": 1.5, "points": {"show": True, "size": 5}},
             {"label": "range lo", "stroke": "transparent", "width": 0},
             {"label": "permissible", "stroke": "transparent", "width": 0},
+            {"label": "force error (RMS |f_replay - f_demo| / RMS |f_demo|)", "scale": "err",
+             "stroke": "#dc2626", "width": 1.5, "points": {"show": True, "size": 4}},
+        )  # fmt: skip
+        axes: tuple[up.Axis, ...] = (
+            {}, {"scale": "y", "label": "outcome"},
+            {"scale": "err", "side": 1, "label": "force error", "grid": {"show": False}},
         )  # fmt: skip
         bands: tuple[up.Band, ...] = ({"series": (3, 2), "fill": "rgba(40,185,95,0.25)"},)
         if self.sweep_chart is not None:
@@ -168,5 +183,12 @@ class TuningPanel:
         with self._sweep_folder:
             self.sweep_chart = self.server.gui.add_uplot(
                 data, series, bands=bands, legend={"show": False}, height=150, aspect=2.0,
-                scales={"x": {"time": False}, "y": {"auto": False, "range": (-0.05, 1.05)}},
+                scales={"x": {"time": False}, "y": {"auto": False, "range": (-0.05, 1.05)},
+                        "err": {"auto": True}}, axes=axes,
             )  # fmt: skip
+
+
+def _error(trial: list) -> float:
+    """A sweep trial's force error ([k_f, label, reason, fidelity]), NaN without one."""
+    e = force_error(trial[3]) if len(trial) > 3 else None
+    return np.nan if e is None else float(e)

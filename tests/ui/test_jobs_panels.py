@@ -38,17 +38,31 @@ def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
         return "|f| ff (Stage 2)" in labels and "|f| ff (Stage 1)" in labels
 
     eventually(both_stages_plotted, what="both stages' forces in the chart")
+    fid = pb.primary.meta.extra["fidelity"]  # stored by the replay job, shown in the header
+    assert fid["available"]
+    eventually(
+        lambda: f"{fid['fingers']['ff']['rms_error_n']:.2f} N" in studio.timeline.readout.content,
+        what="fidelity",
+    )
 
 
-def test_sweep_result_is_plotted_with_its_range(studio):
+def test_sweep_result_is_plotted_with_its_range_and_force_error(studio):
     panel: TuningPanel = studio.tuning
-    trials = [[0.004, "success", ""], [0.0045, "success", ""], [0.005, "partial", ""]]
+    fid = [{"available": True, "overall": {"rel_error": e}} for e in (0.3, 0.5)]
+    trials = [
+        [0.004, "success", "", fid[0]],
+        [0.0045, "success", "", fid[1]],
+        [0.005, "partial", "", {"available": False, "reason": "stopped early"}],
+    ]
     panel.show_sweep({"k_min": 0.004, "k_max": 0.0045, "default_ok": True, "trials": trials})
     assert "[0.004, 0.0045]" in panel.sweep_result.content
-    x, score, lo, inside = panel.sweep_chart.data
+    assert "least force error 30% at k_f = 0.004" in panel.sweep_result.content
+    x, score, lo, inside, error = panel.sweep_chart.data
     np.testing.assert_allclose(x, [0.004, 0.0045, 0.005])
     np.testing.assert_allclose(score, [1.0, 1.0, 0.5])
     np.testing.assert_allclose(inside, [1.0, 1.0, 0.0])
+    np.testing.assert_allclose(error, [0.3, 0.5, np.nan])  # one k_f axis for both
+    assert panel.sweep_chart.series[4]["scale"] == "err"
 
 
 def test_stage2_without_a_demo_says_what_to_do(studio, probe):
