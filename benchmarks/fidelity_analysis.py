@@ -44,6 +44,7 @@ from dexforce_core.tasks import TaskEnv, task_names  # noqa: E402
 
 GRID = [round(0.0005 * i, 4) for i in range(1, 17)]  # 0.0005 .. 0.008 m/N
 VARIANTS = {"unscrew_nut": ("default", "ood"), "flip_box": ("default", "heavy")}
+CURVE = ("k_f", "gain", "error", "success", "position", "transmission", "torque_limited")
 
 
 def terms(demo, ep, k_f: float) -> dict:
@@ -112,8 +113,8 @@ def task_rows(data_dir: Path, task: str, variant: str, n_demos: int) -> dict:
         "k_gain_1": None if k_gain_1 is None else round(k_gain_1, 5),
         "at_inv_kp": {"k_f": inv, **{k: round(v, 3) for k, v in med[inv].items()}},
         "at_default": {k: round(v, 3) for k, v in med[K_F_DEFAULT].items()},
-        "curve": [[k, round(med[k]["gain"], 4), round(med[k]["error"], 4), med[k]["success"]]
-                  for k in ks.tolist()],
+        "curve_columns": list(CURVE),
+        "curve": [[k, *(round(med[k][c], 4) for c in CURVE[1:])] for k in ks.tolist()],
     }  # fmt: skip
 
 

@@ -89,8 +89,9 @@ def force_error_curves(results: Mapping[str, Mapping], path: Path | str) -> Path
         _error_panel(ax, name, results[name])
     for ax in axes.ravel()[len(names) :]:
         ax.set_visible(False)
-    axes[0, 0].legend(fontsize=6, frameon=False, loc="upper left")
-    return _save(fig, path)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncols=len(labels), fontsize=7, frameon=False)
+    return _save(fig, path, rect=(0, 0.05, 1, 1))  # room for the legend below
 
 
 def _error_panel(ax: Axes, name: str, r: Mapping) -> None:
@@ -114,10 +115,12 @@ def _error_panel(ax: Axes, name: str, r: Mapping) -> None:
     ax.spines[["top", "right"]].set_visible(False)
 
 
-def _save(fig: Figure, path: Path | str) -> Path:
+def _save(
+    fig: Figure, path: Path | str, rect: tuple[float, float, float, float] = (0, 0, 1, 1)
+) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
+    fig.tight_layout(rect=rect)
     fig.savefig(path)
     plt.close(fig)
     return path
