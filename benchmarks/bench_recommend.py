@@ -16,7 +16,8 @@ import os
 import time
 from pathlib import Path
 
-from dexforce_core.pipeline import RECOMMEND_STEP, collect, recommend
+from dexforce_core.constants import RECOMMEND_K_F_STEP
+from dexforce_core.pipeline import collect, recommend
 from dexforce_core.pipeline.recommend import pick_demos
 from dexforce_core.report import force_error_curves
 from dexforce_core.tasks import task_names
@@ -48,7 +49,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data-dir", type=Path, default=Path("recordings/bench_recommend"))
     ap.add_argument("--n", type=int, default=10)
-    ap.add_argument("--step", type=float, default=RECOMMEND_STEP)
+    ap.add_argument("--step", type=float, default=RECOMMEND_K_F_STEP)
     ap.add_argument("--task", action="append", dest="tasks")
     ap.add_argument("--plot", type=Path, default=Path("docs/force_error.png"))
     ap.add_argument("--workers", type=int, default=None)

@@ -148,6 +148,19 @@ def force_error(report: Mapping | None) -> float | None:
     return report["overall"]["rel_error"]
 
 
+def figures_text(fig: Mapping) -> str:
+    """One line for people from a report's figures (a finger's, "overall", or medians)."""
+
+    def num(key: str, fmt: str) -> str:
+        value = fig.get(key)
+        return "n/a" if value is None else format(value, fmt)
+
+    return (
+        f"RMS error {num('rms_error_n', '.2f')} N ({num('rel_error', '.0%')}), "
+        f"contact IoU {num('contact_iou', '.2f')}, peak ratio {num('peak_ratio', '.2f')}"
+    )
+
+
 def align(demo: Forces, replay: Forces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(f_demo, f_replay) resampled onto a common grid (each (N, n, 3), the demo's finger
     order) and the grid (N,) s from 0; see the module docstring for what is refused."""

@@ -17,6 +17,7 @@ import viser
 
 from dexforce_core.constants import K_F_DEFAULT, RECOMMEND_K_F_STEP
 from dexforce_core.errors import DexForceError
+from dexforce_core.fidelity import figures_text
 from dexforce_core.pipeline.recommend_cache import latest
 from dexforce_core.tasks import get_task, task_names
 from server.jobdb import JobRecord
@@ -137,17 +138,10 @@ def recommendation_text(r: dict) -> str:
     for where, key in ((best, "fidelity_at_recommended"), (K_F_DEFAULT, "fidelity_at_default")):
         fig = r.get(key)
         if fig:
-            lines.append(
-                f"at {where:g}: force error {_num(fig['rel_error'], '.0%')}, contact IoU "
-                f"{_num(fig['contact_iou'], '.2f')}, peak ratio {_num(fig['peak_ratio'], '.2f')}"
-            )
+            lines.append(f"at {where:g}: {figures_text(fig)}")
     if r.get("excluded"):
         lines.append(f"fail at {K_F_DEFAULT} (left out): {len(r['excluded'])} demo(s)")
     return "  \n".join(lines)
-
-
-def _num(value: float | None, fmt: str) -> str:
-    return "n/a" if value is None else format(value, fmt)
 
 
 def _variants(task: str) -> tuple[str, ...]:

@@ -18,6 +18,7 @@ from typing import Protocol
 import numpy as np
 import viser
 
+from dexforce_core.fidelity import figures_text
 from studio_ui.plot import ForceChart, chart_axes, chart_scales
 from studio_ui.tracks import SPEEDS, Playback
 
@@ -44,19 +45,8 @@ def fidelity_line(report: dict | None) -> str:
         return ""
     if not report.get("available"):
         return f"force fidelity unavailable: {report.get('reason', '')}"
-    parts = [f"**{name}** {_figures(fig)}" for name, fig in report["fingers"].items()]
+    parts = [f"**{name}** {figures_text(fig)}" for name, fig in report["fingers"].items()]
     return "force fidelity vs demo: " + " · ".join(parts)
-
-
-def _figures(fig: dict) -> str:
-    def num(key: str, fmt: str) -> str:
-        value = fig.get(key)
-        return "n/a" if value is None else format(value, fmt)
-
-    return (
-        f"RMS err {num('rms_error_n', '.2f')} N ({num('rel_error', '.0%')}), "
-        f"contact IoU {num('contact_iou', '.2f')}, peak ratio {num('peak_ratio', '.2f')}"
-    )
 
 
 class TimelinePanel:

@@ -49,6 +49,8 @@ def _recommend(args: argparse.Namespace) -> int:
 
 def summary(r: dict) -> str:
     """A few lines for people: the range, centre, recommendation and fidelity."""
+    from dexforce_core.fidelity import figures_text
+
     lines = [
         f"{r['task']} ({r['variant']}): {r['n_demos']} demos, step {r['step']:g} m/N"
         + (" (from the cache)" if r.get("cached") else "")
@@ -65,14 +67,7 @@ def summary(r: dict) -> str:
     ):
         fig = r.get(key)
         if fig:
-            lines.append(
-                f"  at {name}: force error {_pct(fig['rel_error'])}, RMS {fig['rms_error_n']} N, "
-                f"contact IoU {fig['contact_iou']}, peak ratio {fig['peak_ratio']}"
-            )
+            lines.append(f"  at {name}: {figures_text(fig)}")
     if r["excluded"]:
         lines.append(f"  fail at 0.0045 (no range): {', '.join(r['excluded'])}")
     return "\n".join(lines)
-
-
-def _pct(x: float | None) -> str:
-    return "n/a" if x is None else f"{100 * x:.0f}%"

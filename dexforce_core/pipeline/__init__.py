@@ -7,14 +7,13 @@ from dexforce_core.pipeline.episodes import (
     replay_targets,
 )
 from dexforce_core.pipeline.files import Demo, load_demo, write_episode
-from dexforce_core.pipeline.recommend import RECOMMEND_STEP, recommend
+from dexforce_core.pipeline.recommend import recommend
 from dexforce_core.pipeline.stages import collect, replay, sweep
 from dexforce_core.pipeline.sweep import K_F_CAP, K_F_STEP, sweep_arrays
 
 __all__ = [
     "K_F_CAP",
     "K_F_STEP",
-    "RECOMMEND_STEP",
     "Demo",
     "Episode",
     "FrameCollector",

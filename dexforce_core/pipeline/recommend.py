@@ -34,7 +34,6 @@ from dexforce_core.recording.reader import read_meta
 from dexforce_core.tasks import get_task
 from dexforce_core.validate import check_int, choice, finite_float
 
-RECOMMEND_STEP = RECOMMEND_K_F_STEP
 MAX_DEMOS = 1000
 FIGURES = ("rel_error", "rms_error_n", "contact_iou", "peak_ratio")
 Progress = Callable[[float, str], None]
@@ -51,7 +50,7 @@ def recommend(
     data_dir: Path | str,
     *,
     n: int = 10,
-    step: float = RECOMMEND_STEP,
+    step: float = RECOMMEND_K_F_STEP,
     variant: str = "default",
     workers: int | None = None,
     progress: Progress | None = None,
