@@ -42,7 +42,9 @@ def synthetic_recording(root: Path, minutes: float) -> tuple[str, int]:
     path = root / TASK / "kin-bench.mcap"
     path.parent.mkdir(parents=True)
     rng = np.random.default_rng(1)
-    with RecordingWriter(path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml) as w:
+    with RecordingWriter(
+        path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml, scene_assets=env.scene_assets
+    ) as w:
         for i in range(n):
             t = i / 30.0
             phase = np.sin(2 * np.pi * t / 5.0)
