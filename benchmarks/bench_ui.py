@@ -42,9 +42,7 @@ def synthetic_recording(root: Path, minutes: float) -> tuple[str, int]:
     path = root / TASK / "kin-bench.mcap"
     path.parent.mkdir(parents=True)
     rng = np.random.default_rng(1)
-    with RecordingWriter(
-        path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml, scene_assets=env.scene_assets
-    ) as w:
+    with RecordingWriter(path, meta, joint_names=JOINT_NAMES, scene_xml=env.scene_xml) as w:
         for i in range(n):
             t = i / 30.0
             phase = np.sin(2 * np.pi * t / 5.0)
@@ -107,7 +105,6 @@ def updates_per_s(probe, seconds: float, during=None) -> float:
 
 def run(minutes: float) -> dict:
     from studio_ui.app import standalone_studio
-
     sys.path.insert(0, str(REPO / "tests" / "ui"))  # the test suite's websocket client
     from viser_probe import ViserProbe
 
