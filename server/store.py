@@ -27,6 +27,7 @@ import numpy as np
 
 from dexforce_core.control import force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, RecordingError
+from dexforce_core.fidelity import Forces, replay_fidelity
 from dexforce_core.kinds import OutcomeLabel
 from dexforce_core.recording import (
     Annotation,
@@ -200,6 +201,20 @@ class RecordingStore:
             "t": arrays["t"][idx],
             "targets": x_f,
         }
+
+    def fidelity(self, task: str, rec_id: str) -> dict[str, Any] | None:
+        """A replay's force fidelity against the demo its `source_id` names, in this
+        store (`dexforce_core.fidelity.replay_fidelity`); None for other recordings."""
+        meta = self.info(task, rec_id).meta
+
+        def pair() -> tuple[Forces, Forces]:
+            demo, replay = self.reader(task, meta.source_id or ""), self.reader(task, rec_id)
+            return (
+                Forces.of(demo.arrays(), demo.meta.fingers),
+                Forces.of(replay.arrays(), replay.meta.fingers),
+            )
+
+        return replay_fidelity(meta, pair)
 
     # -- changing ----------------------------------------------------------------------
 

@@ -3,8 +3,9 @@
 Slider over the recording's time, transport (frame back, play/pause, frame forward),
 speed 0.25x-4x, loop, hotkeys (K play/pause, J/L frame back/forward), a readout and
 the uPlot chart of per-finger |f| with the cursor and the contact / event bands
-(`studio_ui.plot`). In live teaching the slider is disabled and the chart rolls over
-the last LIVE_WINDOW_S.
+(`studio_ui.plot`); a replay shown beside its demo has both stages' |f| per finger
+overlaid and its force fidelity in the readout. In live teaching the slider is disabled
+and the chart rolls over the last LIVE_WINDOW_S.
 
 The hotkeys are letters: viser's hotkeys fire wherever the focus is except in text
 inputs, so arrow keys or space would also move the timeline while they move a focused
@@ -22,6 +23,7 @@ from typing import Protocol
 import numpy as np
 import viser
 
+from dexforce_core.fidelity import figures_text
 from studio_ui.plot import ForceChart, chart_axes, chart_scales
 from studio_ui.tracks import SPEEDS, Playback
 
@@ -43,6 +45,16 @@ def speed_label(speed: float) -> str:
     return f"{speed:g}x"
 
 
+def fidelity_line(report: dict | None) -> str:
+    """The readout's fidelity line for a `fidelity_report` (empty without a replay)."""
+    if report is None:
+        return ""
+    if not report.get("available"):
+        return f"force fidelity unavailable: {report.get('reason', '')}"
+    parts = [f"**{name}** {figures_text(fig)}" for name, fig in report["fingers"].items()]
+    return "force fidelity vs demo: " + " · ".join(parts)
+
+
 class TimelinePanel:
     """The timeline's handles; see the module docstring."""
 
@@ -60,6 +72,7 @@ class TimelinePanel:
             self.speed = gui.add_button_group("Speed", tuple(speed_label(s) for s in SPEEDS))
             self.loop = gui.add_checkbox("Loop", initial_value=False)
             self._chart_order: float | None = None
+            self._fidelity = ""
             self.chart = self._new_chart(
                 (np.zeros(2), np.zeros(2)), ({"label": "t (s)"}, {"label": "|f| (N)"}), None,
                 chart_scales((0.0, 1.0)), chart_axes(False),
@@ -84,6 +97,7 @@ class TimelinePanel:
         self.slider.step = playback.frame_dt
         self.slider.precision = TIME_DECIMALS  # shown as 4.97, not 4.966666666666545
         self.slider.value = playback.t  # type: ignore[misc]
+        self._fidelity = fidelity_line(playback.fidelity())
         self.chart.remove()
         with self.tab:
             self.chart = self._new_chart(
@@ -110,6 +124,7 @@ class TimelinePanel:
             f"**{p.name}** · {p.stage} · {p.meta.success or 'unlabelled'}{pair}  \n"
             f"t = {playback.t:6.2f} / {playback.t_end:.2f} s · frame {i + 1}/{len(p.t)} · "
             f"{state} at {speed_label(playback.speed)}"
+            + (f"  \n{self._fidelity}" if self._fidelity else "")
         )
 
     def show_live(self, data, series, bands, scales, sim_time: float, status: str) -> None:

@@ -11,8 +11,10 @@
   `images` is the choice, for any replay started from this tab.
 - "Sweep k_f" submits a `sweep` job (at the step shown: the paper's 0.0001 m/N, or
   coarser for a quick look) and plots each trial's outcome against k_f -- the y axis
-  reads success / partial / failure -- with the permissible range it found shaded
-  and a vertical marker at the current k_f, which follows the slider.
+  reads success / partial / failure -- with the permissible range it found shaded,
+  each trial's force error (`dexforce_core.fidelity.force_error`) on a second y axis
+  of the same k_f axis, and a vertical marker at the current k_f, which follows the
+  slider.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import viser.uplot as up
 
 from dexforce_core.control import K_F_DEFAULT, K_F_RANGE
 from dexforce_core.errors import DexForceError
+from dexforce_core.fidelity import force_error
 from server.job_kinds import ReplayParams, SweepParams
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
@@ -42,26 +45,40 @@ SWEEP_SERIES: tuple[up.Series, ...] = (
     {"label": "range lo", "stroke": "transparent", "width": 0},
     {"label": "permissible", "stroke": "transparent", "width": 0},
     {"label": "current k_f", "stroke": CURSOR_COLOR, "width": 2.0, "scale": "marker"},
-)
+    {"label": "force error (RMS |f_replay - f_demo| / RMS |f_demo|)", "scale": "err",
+     "stroke": "#dc2626", "width": 1.5, "points": {"show": True, "size": 4}},
+)  # fmt: skip
 SWEEP_AXES: tuple[up.Axis, ...] = (
     {"label": "k_f (m/N)"},
     {"label": "outcome", "splits": (0.0, 0.5, 1.0), "values": ("failure", "partial", "success"),
      "size": 62},
+    {"scale": "err", "side": 1, "label": "force error", "grid": {"show": False}},
 )  # fmt: skip
 
 
 def sweep_data(
     trials: list, k_min: float | None, k_max: float | None, k_f: float
 ) -> tuple[np.ndarray, ...]:
-    """Chart columns: k_f, outcome score (SCORE), the range band's two edges, and the
-    marker at `k_f` (a vertical stroke on its own 0-1 scale, hidden below it elsewhere)."""
+    """Chart columns: k_f, outcome score (SCORE), the range band's two edges, the
+    marker at `k_f` (a vertical stroke on its own 0-1 scale, hidden below it elsewhere)
+    and each trial's force error (NaN where a trial has none, and at the marker)."""
     rows = sorted(trials, key=lambda r: r[0])
     x = np.array([float(r[0]) for r in rows])
     score = np.array([SCORE.get(r[1], 0.0) for r in rows])
     hi = k_max if k_max is not None else -1.0
     inside = ((x >= (k_min or 0.0)) & (x <= hi)).astype(float)
-    cols = [score, np.zeros(len(x)), inside, np.full(len(x), -1.0)]
-    return with_cursor(x, cols, MARKER_COL - 1, k_f)
+    error = np.array([trial_error(r) for r in rows])
+    cols = [score, np.zeros(len(x)), inside, np.full(len(x), -1.0), error]
+    out = list(with_cursor(x, cols, MARKER_COL - 1, k_f))
+    i = int(np.searchsorted(x, k_f, side="right"))  # where the marker's samples went
+    out[-1][i : i + 3] = np.nan  # uPlot draws no error point for them
+    return tuple(out)
+
+
+def trial_error(trial: list) -> float:
+    """A sweep trial's force error ([k_f, label, reason, fidelity]), NaN without one."""
+    e = force_error(trial[3]) if len(trial) > 3 else None
+    return np.nan if e is None else float(e)
 
 
 class TuningController(Protocol):
@@ -127,6 +144,13 @@ class TuningPanel:
         @self.sweep_button.on_click
         def _(_event) -> None:
             self.run_sweep()
+
+    def set_k_f(self, k_f: float) -> None:
+        """Set k_f (m/N) as a user would (the recommendation's button): the field, the
+        slider, the targets and the sweep's marker follow."""
+        self.k_f_field.set(k_f)
+        self.k_f_slider.value = k_f  # type: ignore[misc]
+        self._k_f_changed(k_f)
 
     def _k_f_changed(self, k_f: float) -> None:
         self.c.set_k_f(k_f)
@@ -199,6 +223,12 @@ class TuningPanel:
         trials = result.get("trials", [])
         if not trials:
             return
+        errors = {float(r[0]): trial_error(r) for r in trials}
+        if any(np.isfinite(e) for e in errors.values()):
+            best = min((k for k, e in errors.items() if np.isfinite(e)), key=errors.__getitem__)
+            self.sweep_result.content += (
+                f"  \nleast force error {errors[best]:.0%} at k_f = {best:g}"
+            )
         self._sweep = {"trials": trials, "k_min": k_min, "k_max": k_max}
         try:
             k_f = self.k_f
@@ -213,5 +243,5 @@ class TuningPanel:
                 sweep_data(trials, k_min, k_max, k_f), SWEEP_SERIES, bands=bands,
                 axes=SWEEP_AXES, legend={"show": False}, height=170, aspect=1.8,
                 scales={"x": {"time": False}, "y": {"auto": False, "range": (-0.08, 1.08)},
-                        "marker": {"auto": False, "range": (0.0, 1.0)}},
+                        "marker": {"auto": False, "range": (0.0, 1.0)}, "err": {"auto": True}},
             )  # fmt: skip

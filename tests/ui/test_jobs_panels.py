@@ -46,27 +46,42 @@ def test_run_stage2_loads_the_replay_beside_its_source(studio, probe):
         return "|f| ff (Stage 2)" in labels and "|f| ff (Stage 1)" in labels
 
     eventually(both_stages_plotted, what="both stages' forces in the chart")
+    fid = pb.primary.meta.extra["fidelity"]  # stored by the replay job, shown in the header
+    assert fid["available"]
+    eventually(
+        lambda: f"{fid['fingers']['ff']['rms_error_n']:.2f} N" in studio.timeline.readout.content,
+        what="fidelity",
+    )
 
 
-def test_sweep_result_is_plotted_with_its_range(studio):
+def test_sweep_result_is_plotted_with_its_range_and_force_error(studio):
     panel: TuningPanel = studio.tuning
-    trials = [[0.004, "success", ""], [0.0045, "success", ""], [0.005, "partial", ""]]
+    fid = [{"available": True, "overall": {"rel_error": e}} for e in (0.3, 0.5)]
+    trials = [
+        [0.004, "success", "", fid[0]],
+        [0.0045, "success", "", fid[1]],
+        [0.005, "partial", "", {"available": False, "reason": "stopped early"}],
+    ]
     panel.show_sweep({"k_min": 0.004, "k_max": 0.0045, "default_ok": True, "trials": trials})
     assert "[0.0040, 0.0045]" in panel.sweep_result.content
-    x, score, lo, inside, marker = map(np.asarray, panel.sweep_chart.data)
+    assert "least force error 30% at k_f = 0.004" in panel.sweep_result.content
+    x, score, lo, inside, marker, error = map(np.asarray, panel.sweep_chart.data)
     top = int(np.argmax(marker))  # three inserted samples draw the current-k_f marker
     trial = np.ones(len(x), dtype=bool)
     trial[top - 1 : top + 2] = False
     np.testing.assert_allclose(x[trial], [0.004, 0.0045, 0.005])
     np.testing.assert_allclose(score[trial], [1.0, 1.0, 0.5])
     np.testing.assert_allclose(inside[trial], [1.0, 1.0, 0.0])
+    np.testing.assert_allclose(error[trial], [0.3, 0.5, np.nan])  # one k_f axis for both
+    assert np.isnan(error[~trial]).all()  # the marker's samples draw no error point
+    assert panel.sweep_chart.series[5]["scale"] == "err"
     assert np.all(x[~trial] == studio.k_f) and marker[top] == 1.0
     labels = [a.get("label") for a in panel.sweep_chart.axes]
-    assert labels == ["k_f (m/N)", "outcome"]
+    assert labels == ["k_f (m/N)", "outcome", "force error"]
     assert panel.sweep_chart.axes[1]["values"] == ("failure", "partial", "success")
     panel.k_f_field.input.value = "0.0042"
     panel._k_f_changed(panel.k_f)  # as a user's edit does: the marker follows
-    x, *_, marker = map(np.asarray, panel.sweep_chart.data)
+    x, *_, marker, _ = map(np.asarray, panel.sweep_chart.data)
     assert x[int(np.argmax(marker))] == 0.0042
 
 
