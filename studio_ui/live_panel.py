@@ -143,14 +143,17 @@ class LivePanel:
             return
         self.history.append((snap.sim_time, np.linalg.norm(frame.f, axis=-1), frame.contact.copy()))
         del self.history[:-LIVE_BUFFER]
-        follow = self._follow or snap.script_running
         for f in snap.fingers:
             gizmo = self.gizmos[f]
             gizmo.visible = True
-            if follow and f not in self._dragging:
-                gizmo.position = goals[f]
-                with self._lock:
+            # Decided under the lock: a drag that ends while this frame is drawn must not
+            # have its goal overwritten by the snapshot's older one.
+            with self._lock:
+                follow = (self._follow or snap.script_running) and f not in self._dragging
+                if follow:
                     self._goals[f] = goals[f].copy()
+            if follow:
+                gizmo.position = goals[f]
 
     def status_text(self, snap: LiveSnapshot) -> str:
         if snap.error:
@@ -203,11 +206,11 @@ class LivePanel:
 
     def _on_drag_event(self, finger: str):
         async def on_drag(event) -> None:  # on the event loop: in order, never blocks
-            if event.phase == "start":
-                self._dragging.add(finger)
-            elif event.phase == "end":
-                self._dragging.discard(finger)
             with self._lock:
+                if event.phase == "start":
+                    self._dragging.add(finger)
+                elif event.phase == "end":
+                    self._dragging.discard(finger)
                 self._goals[finger] = np.array(event.target.position, dtype=np.float64)
                 self._pending, self._follow = True, False
 
