@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def _bench_quick(name: str, timeout: float) -> dict:
     """Run `dexforce bench NAME --quick` in a process; the JSON on its last line."""
@@ -18,7 +20,11 @@ def _bench_quick(name: str, timeout: float) -> dict:
 def test_bench_sim_prints_json_last_line():
     result = _bench_quick("sim", timeout=120)
     assert result["raw_step_hz"] > 0 and result["impedance_step_hz"] > 0
-    assert 0 < result["ratio"] < 2
+    # The ratio is of the two rates it reports (how fast each ran is the benchmark's, not
+    # a test's: on a loaded machine either may be slowed).
+    assert result["ratio"] == pytest.approx(
+        result["impedance_step_hz"] / result["raw_step_hz"], abs=2e-3
+    )
 
 
 def test_public_names_resolve():
