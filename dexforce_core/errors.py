@@ -23,8 +23,17 @@ class RecordingError(DexForceError):
     """A recording is unreadable, corrupt, truncated or does not follow the contract."""
 
 
+class StorageError(DexForceError):
+    """Writing to disk failed (no space left, no permission, an I/O error); what was
+    stored before is intact."""
+
+
 class NotFoundError(DexForceError, KeyError):
     """A named thing (task, recording, job, checkpoint) does not exist."""
 
     def __str__(self) -> str:  # KeyError quotes its message; we want it plain.
         return str(self.args[0]) if self.args else ""
+
+
+class MissingDependencyError(DexForceError):
+    """An optional dependency is not installed; the message names the pip extra to install."""

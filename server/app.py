@@ -14,8 +14,9 @@ from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from dexforce_core.recording.meta import software_version
+from server.docs import install_docs
 from server.errors import install_error_handlers
-from server.routes import health, live, recordings, tasks
+from server.routes import health, imports, live, recordings, tasks
 from server.routes.jobs import jobs_router
 from server.security import SecurityMiddleware
 from server.services import Services, build_services
@@ -48,16 +49,21 @@ def create_app(
     app = FastAPI(
         title="DexForce Studio API",
         version=software_version(),
-        description="Recordings, jobs (collect, replay, sweep, train, evaluate), live session.",
+        description="Recordings, jobs (collect, replay, sweep, train, evaluate, import), "
+        "live session.",
         lifespan=lifespan,
+        docs_url=None,  # served with local assets by install_docs
+        redoc_url=None,
     )
     app.state.services = services
     app.state.settings = settings
     install_error_handlers(app)
+    install_docs(app)
     for router in (
         health.router,
         tasks.router,
         recordings.router,
+        imports.router,
         jobs_router(services.jobs.kinds),
         live.router,
     ):

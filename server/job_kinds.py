@@ -13,11 +13,22 @@ store lists them):
            images)`: one recording (the single replay's result) or many in parallel
            (per-recording outcomes); `task` + `label` select a task's kinesthetic demos
 - sweep    `dexforce_core.pipeline:sweep(recording, workers, step)`
+- recommend `dexforce_core.pipeline:recommend(task, data_dir, n, step, variant, workers)`:
+           the task's demos under the data dir; cached in `<task>/recommend.json`
 - train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
            epochs, seed, resume, size, batch_size, goal, nproc, precision)`:
            recordings = Stage-2 paths, out_dir = policies/<run>
 - evaluate `dexforce_core.learn.runs:evaluate(checkpoint, out_dir, n, variant, seed)`:
            checkpoint = the run folder policies/<run>, out_dir = the data dir
+- export   `dexforce_core.interop.export:export(format, recordings, out, fps, action, images,
+           video_codec, strict, overwrite)`: recordings = paths (the named ones, or the
+           task's matching stage and label), out = exports/<name> (<name>.zarr for zarr)
+- import   `dexforce_core.interop.ros2_import:import_bag(source, out_dir, map, preset, task,
+           stage, variant, source_id, source_name, delete_source=True)`: source = a bag
+           staged by `server.imports` (POST /api/recordings/import), deleted afterwards
+
+A replay or sweep of a recording that cannot be replayed in simulation (a ROS 2 import
+without a task) is refused when submitted, with the reason and what to do.
 """
 
 from __future__ import annotations
@@ -31,14 +42,26 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
-from dexforce_core.constants import K_F_DEFAULT
+from dexforce_core.constants import FRAME_HZ, K_F_DEFAULT, RECOMMEND_K_F_STEP
 from dexforce_core.control import K_F_RANGE, check_k_f
 from dexforce_core.errors import ConfigError, NotFoundError
-from dexforce_core.kinds import Action, ModelSize, Observation, TargetKind
-from dexforce_core.pipeline.sweep import K_F_STEP
-from dexforce_core.recording import catalog
+from dexforce_core.interop.ros2_map import load_map
+from dexforce_core.kinds import (
+    Action,
+    ExportFormat,
+    ImportStage,
+    ModelSize,
+    Observation,
+    Ros2Preset,
+    Stage,
+    TargetKind,
+    VideoCodec,
+)
+from dexforce_core.pipeline.sweep import K_F_STEP as K_F_SWEEP_STEP
+from dexforce_core.policy_runs import has_checkpoint
+from dexforce_core.recording import catalog, read_meta
 from dexforce_core.recording.catalog import LabelFilter
-from server.paths import NAME_PATTERN, existing_recording, policy_dir
+from server.paths import NAME_PATTERN, existing_recording, export_dir, policy_dir, staged_import
 
 log = logging.getLogger(__name__)
 
@@ -102,11 +125,15 @@ class CollectParams(_Params):
 
     @model_validator(mode="after")
     def _known_variant(self) -> CollectParams:
-        variants = known_tasks().get(self.task, ())
-        if self.variant not in variants:
-            allowed = ", ".join(variants)
-            raise ValueError(f"unknown variant {self.variant!r} of {self.task}; allowed: {allowed}")
+        _check_variant(self.task, self.variant)
         return self
+
+
+def _check_variant(task: str, variant: str) -> None:
+    variants = known_tasks().get(task, ())
+    if variant not in variants:
+        allowed = ", ".join(variants)
+        raise ValueError(f"unknown variant {variant!r} of {task}; allowed: {allowed}")
 
 
 class ReplayParams(_Params):
@@ -140,9 +167,26 @@ class SweepParams(_Params):
     recording: RecordingRef
     workers: int | None = Field(None, ge=1, le=256)
     step: float = Field(
-        K_F_STEP, ge=1e-5, le=0.01, allow_inf_nan=False,
-        description="k_f step (m/N); the paper's 0.0001, coarser for a quick look",
+        K_F_SWEEP_STEP, ge=1e-5, le=0.01, allow_inf_nan=False,
+        description="m/N between replayed k_f values (the paper's 0.0001; coarser is quicker)",
     )  # fmt: skip
+
+
+class RecommendParams(_Params):
+    """A recommended k_f for `task` from up to `n` of its successful demos (cached)."""
+
+    task: TaskName
+    n: int = Field(10, ge=1, le=1000, description="demos to sweep (the first by id)")
+    step: float = Field(
+        RECOMMEND_K_F_STEP, ge=0.0001, le=0.005, allow_inf_nan=False, description="k_f step, m/N"
+    )
+    variant: Name = "default"
+    workers: int | None = Field(None, ge=1, le=256)
+
+    @model_validator(mode="after")
+    def _known_variant(self) -> RecommendParams:
+        _check_variant(self.task, self.variant)
+        return self
 
 
 class TrainParams(_Params):
@@ -175,6 +219,54 @@ class EvaluateParams(_Params):
     n: int = Field(30, ge=1, le=1000)
     variant: Name = "default"
     seed: Seed = Field(10_000, description="first initial-configuration seed (demos use 0..N)")
+
+
+class ExportParams(_Params):
+    """Export recordings as a dataset in `<data_dir>/exports/<name>`: the named
+    `recordings`, else those of `task` whose metadata matches `stage` and `label`."""
+
+    format: ExportFormat
+    task: TaskName | None = None
+    stage: Stage | None = "replay"
+    label: LabelFilter | None = None
+    recordings: list[RecordingRef] | None = Field(None, min_length=1, max_length=10_000)
+    name: Name | None = Field(None, description="output folder; new one when omitted")
+    fps: int = Field(30, ge=1, le=30, description="a divisor of 30 Hz, e.g. 30 or 10")
+    action: Action = "force_informed"
+    images: bool = Field(True, description="wrist images (LeRobot video, zarr data/img)")
+    video_codec: VideoCodec = "av1"
+    strict: bool = Field(False, description="refuse if a recording fails its integrity check")
+    overwrite: bool = False
+
+    @model_validator(mode="after")
+    def _something_selected(self) -> ExportParams:
+        if self.recordings is None and self.task is None:
+            raise ValueError("name the recordings, or a task whose recordings to export")
+        if FRAME_HZ % self.fps:
+            raise ValueError(f"fps={self.fps} does not divide {FRAME_HZ:g} Hz; e.g. 30 or 10")
+        return self
+
+
+class ImportParams(_Params):
+    """Import a ROS 2 bag staged by POST /api/recordings/import as a recording (see
+    `dexforce import`): a map (JSON object) and/or a preset, and for a sim task its name."""
+
+    upload: Name
+    filename: str | None = Field(None, max_length=255, description="the uploaded file's name")
+    map: dict[str, Any] | None = Field(None, description="the ROS 2 map (README: ROS 2)")
+    preset: Ros2Preset | None = None
+    task: TaskName | None = Field(None, description="the sim task the demo shows")
+    variant: Name = "default"
+    stage: ImportStage = "kinesthetic"
+    source_id: Name | None = Field(None, description="replay: the demo whose targets ran")
+
+    @model_validator(mode="after")
+    def _map_or_preset(self) -> ImportParams:
+        if self.map is None and self.preset is None:
+            raise ValueError("give a map or a preset")
+        if self.task is not None and self.variant not in known_tasks().get(self.task, ()):
+            raise ValueError(f"unknown variant {self.variant!r} of {self.task}")
+        return self
 
 
 @dataclass(frozen=True)
@@ -235,12 +327,20 @@ def _collect(p: CollectParams, ctx: JobContext) -> dict[str, Any]:
     return {"task": p.task, "n": p.n, "seed": p.seed, "out_dir": ctx.data_dir, "variant": p.variant}
 
 
+def _replayable(data_dir: Path, ref: RecordingRef) -> Path:
+    from dexforce_core.pipeline.files import check_replayable  # the sim stack, once needed
+
+    path = _recording(data_dir, ref)
+    check_replayable(read_meta(path), f"{ref.task}/{ref.id}")
+    return path
+
+
 def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
     chosen: dict[str, Any]
     if p.recording is not None:
-        chosen = {"recording": _recording(ctx.data_dir, p.recording)}
+        chosen = {"recording": _replayable(ctx.data_dir, p.recording)}
     elif p.recordings is not None:
-        chosen = {"recordings": [_recording(ctx.data_dir, r) for r in p.recordings]}
+        chosen = {"recordings": [_replayable(ctx.data_dir, r) for r in p.recordings]}
     else:
         task = str(p.task)
         found = catalog.find(ctx.data_dir, task, stage="kinesthetic", label=p.label)
@@ -254,10 +354,17 @@ def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
 
 def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
     return {
-        "recording": _recording(ctx.data_dir, p.recording),
+        "recording": _replayable(ctx.data_dir, p.recording),
         "workers": p.workers,
         "step": p.step,
     }
+
+
+def _recommend(p: RecommendParams, ctx: JobContext) -> dict[str, Any]:
+    if not ctx.recordings(p.task, "kinesthetic"):
+        raise ConfigError(f"no kinesthetic demos of task {p.task!r} to recommend k_f from")
+    fields = ("task", "n", "step", "variant", "workers")
+    return {"data_dir": ctx.data_dir, **{f: getattr(p, f) for f in fields}}
 
 
 def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
@@ -288,6 +395,11 @@ def _evaluate(p: EvaluateParams, ctx: JobContext) -> dict[str, Any]:
         raise ConfigError(str(exc)) from None
     if not checkpoint.is_dir():
         raise ConfigError(f"no policy run {p.run!r} under policies/")
+    if not has_checkpoint(checkpoint):
+        raise ConfigError(
+            f"policy run {p.run!r} has no checkpoint (its training ended before the first "
+            "one); evaluate a run listed by the Train tab"
+        )
     return {
         "checkpoint": checkpoint,
         "out_dir": ctx.data_dir,
@@ -297,8 +409,56 @@ def _evaluate(p: EvaluateParams, ctx: JobContext) -> dict[str, Any]:
     }
 
 
+def _export(p: ExportParams, ctx: JobContext) -> dict[str, Any]:
+    from dexforce_core.interop.export import select
+    from dexforce_core.interop.output import check_out
+
+    if p.recordings is not None:
+        by_task: dict[str, list[str]] = {}
+        for ref in p.recordings:
+            by_task.setdefault(ref.task, []).append(ref.id)
+        if len(by_task) > 1:
+            detail = "; ".join(f"{t}: {', '.join(ids)}" for t, ids in by_task.items())
+            raise ConfigError(f"recordings of mixed tasks cannot form one dataset: {detail}")
+        task = next(iter(by_task))
+        paths = [_recording(ctx.data_dir, r) for r in p.recordings]
+    else:
+        task = str(p.task)
+        paths = select(ctx.data_dir, task, stage=p.stage, label=p.label)
+    name = p.name or f"{task}-{p.format}-{uuid.uuid4().hex[:8]}"
+    try:
+        out = export_dir(ctx.data_dir, name)
+    except NotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    if p.format == "zarr" and out.suffix != ".zarr":
+        out = out.with_name(out.name + ".zarr")
+    check_out(out, p.overwrite)  # 422 now rather than a failed job
+    fields = ("format", "fps", "action", "images", "video_codec", "strict", "overwrite")
+    return {"recordings": paths, "out": out, **{f: getattr(p, f) for f in fields}}
+
+
+def _import(p: ImportParams, ctx: JobContext) -> dict[str, Any]:
+    load_map(p.map, p.preset)  # a bad map is a 422 now, not a failed job later
+    source = staged_import(ctx.data_dir, p.upload)
+    if not source.is_file():
+        raise ConfigError(f"no staged upload {p.upload!r}; upload the bag again")
+    return {
+        "source": source,
+        "out_dir": ctx.data_dir,
+        "map": p.map,
+        "preset": p.preset,
+        "task": p.task,
+        "stage": p.stage,
+        "variant": p.variant,
+        "source_id": p.source_id,
+        "source_name": p.filename,
+        "delete_source": True,
+    }
+
+
 def default_kinds() -> JobKinds:
-    """The built-in kinds: collect, replay, sweep, train, evaluate."""
+    """The built-in kinds: collect, replay, sweep, recommend, train, evaluate, export,
+    import."""
     return JobKinds(
         (
             JobKind(
@@ -319,6 +479,13 @@ def default_kinds() -> JobKinds:
                 "sweep", SweepParams, "dexforce_core.pipeline:sweep", _sweep, "k_f sensitivity"
             ),
             JobKind(
+                "recommend",
+                RecommendParams,
+                "dexforce_core.pipeline:recommend",
+                _recommend,
+                "recommended k_f",
+            ),
+            JobKind(
                 "train",
                 TrainParams,
                 "dexforce_core.learn.runs:train_policy",
@@ -331,6 +498,20 @@ def default_kinds() -> JobKinds:
                 "dexforce_core.learn.runs:evaluate",
                 _evaluate,
                 "rollouts",
+            ),
+            JobKind(
+                "export",
+                ExportParams,
+                "dexforce_core.interop.export:export",
+                _export,
+                "LeRobot / DP zarr dataset",
+            ),
+            JobKind(
+                "import",
+                ImportParams,
+                "dexforce_core.interop.ros2_import:import_bag",
+                _import,
+                "ROS 2 bag -> recording",
             ),
         )
     )

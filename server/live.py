@@ -23,13 +23,22 @@ suite can provide it (`dexforce_core.tasks` + the operator model):
 - `frame()`: the current state as a recording `Frame` (sensed x_o, f, moments, joints,
   operator grip points for `/operator`, object poses).
 - `meta()`: the `RecordingMeta` of a kinesthetic recording of the current scene
-  (task, seed, stage "kinesthetic", fingers, rates, gains); `scene_xml()`: the MJCF.
+  (task, seed, stage "kinesthetic", fingers, rates, gains); `scene_xml()`: the MJCF;
+  optional `scene_assets()`: the files the MJCF names (name -> bytes), stored with it so
+  the recording compiles alone.
 - `outcome()`: the task's judgement of the current state (`Outcome`: label, reason);
   a recording is labelled with it when it ends, unless the caller gives a label (or
   the simulation failed: "failure").
 - optional `start_script()` and `script_running`: the task's scripted operator drives
   the fingertip goals from now on (`LiveSession.run_script`), until its script ends or
-  `set_operator_goals` takes over.
+  `set_operator_goals` takes over; optional `demo_s()`: how long a scripted demo of the
+  current scene lasts, s (what `record_demo` records, as Stage-1 collection does).
+
+`record_demo(task, seed)` is the one-step way to a demo: reset, start recording, run
+the script, and stop (labelled by the task, then pause) once `demo_s` of sim time has
+passed and the script has ended. A recording whose first frame is already in contact
+(|f| > 0.55 N: the press began before it) is flagged: `LiveSnapshot.warning`, and
+`extra["starts_in_contact"]` (the fingers) in its metadata.
 `server.live_task.TaskLiveAdapter` implements it for the task suite.
 Until an adapter factory is given to the session, every command raises
 `LiveUnavailableError` (REST: 409).
@@ -43,7 +52,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -51,6 +60,7 @@ import mujoco
 import numpy as np
 
 from dexforce_core.errors import ConfigError, DexForceError
+from dexforce_core.hand import in_contact
 from dexforce_core.kinds import OUTCOMES, OutcomeLabel
 from dexforce_core.recording import Frame, RecordingMeta, RecordingWriter
 from dexforce_core.recording.paths import new_id
@@ -112,7 +122,8 @@ class LiveSnapshot:
     """What readers see; arrays are copies. `model` is shared and must not be modified.
 
     `operator_goals`: finger -> fingertip goal (3,) m, world (`frame.operator` holds the
-    grip points instead); `last_recording`: the recording that ended last, if any."""
+    grip points instead); `last_recording`: the recording that ended last, if any;
+    `warning`: what is wrong with the recording in progress (it started in contact)."""
 
     version: int = 0
     available: bool = False
@@ -130,6 +141,10 @@ class LiveSnapshot:
     last_recording: LiveRecording | None = None
     model: mujoco.MjModel | None = field(default=None, repr=False)
     error: str | None = None
+    warning: str | None = None
+    demo_running: bool = False
+    meta: RecordingMeta | None = field(default=None, repr=False)
+    """What a recording started now would be labelled with (task, seed, init...)."""
 
 
 class LiveSession:
@@ -155,9 +170,12 @@ class LiveSession:
         self._next_tick = 0.0
         self._writer: RecordingWriter | None = None
         self._next_record_t = 0.0
-        self._error: str | None = None
+        self._error: str | None = None  # the simulation stopped
+        self._recording_error: str | None = None  # the last recording ended badly
         self._meta: RecordingMeta | None = None
         self._last_recording: LiveRecording | None = None
+        self._warning: str | None = None
+        self._demo_until: float | None = None  # sim time a record_demo stops at
 
     @property
     def available(self) -> bool:
@@ -208,7 +226,14 @@ class LiveSession:
         return self._call(self._do_run_script)
 
     def start_recording(self) -> LiveSnapshot:
+        """Record from now; flagged (`warning`) when the first frame is in contact."""
         return self._call(self._do_start_recording)
+
+    def record_demo(self, task: str, seed: int = 0) -> LiveSnapshot:
+        """Reset `task` at `seed`, record the scripted operator's demo and stop once it
+        has settled (see the module docstring). Returns at once, playing; the finished
+        recording is then `snapshot().last_recording`. ConfigError without a script."""
+        return self._call(self._do_record_demo, task, seed)
 
     def stop_recording(self, success: OutcomeLabel | None = None) -> LiveRecording:
         """Finish the recording, labelled `success` (one of OUTCOMES) if given, else with
@@ -248,7 +273,7 @@ class LiveSession:
                     self._tick()
         finally:
             if self._writer is not None:
-                self._finish_recording()
+                self._end_recording(None)
 
     def _serve_command(self) -> bool:
         """Run the next command if one comes before the next tick is due; False on stop."""
@@ -283,7 +308,7 @@ class LiveSession:
             self._playing = False
             self._error = f"{type(exc).__name__}: {exc}"
             if self._writer is not None:
-                self._finish_recording(("failure", f"live simulation stopped: {self._error}"))
+                self._end_recording(("failure", f"live simulation stopped: {self._error}"))
         self._next_tick += adapter.control_dt
         lag = time.perf_counter() - self._next_tick
         if lag > MAX_LAG_S:
@@ -292,9 +317,30 @@ class LiveSession:
 
     def _advance(self, adapter: LiveAdapter) -> None:
         adapter.step()
-        if self._writer is not None and adapter.data.time + 1e-9 >= self._next_record_t:
-            self._writer.write(adapter.frame())
+        writer = self._writer
+        if writer is not None and adapter.data.time + 1e-9 >= self._next_record_t:
+            try:
+                writer.write(adapter.frame())
+            except DexForceError as exc:  # a full disk ends the recording, not the session
+                log.error("recording stopped: %s", exc)
+                writer.abort(keep=True)  # never raises; the partial is salvaged at the next start
+                self._writer, self._playing, self._demo_until = None, False, None
+                self._recording_error = f"recording stopped: {exc}"
+                return
             self._next_record_t += 1.0 / self.rate_hz
+        until = self._demo_until
+        due = until is not None and adapter.data.time + 1e-9 >= until
+        if due and self._writer is not None and not getattr(adapter, "script_running", False):
+            self._end_recording(None)  # a record_demo has settled
+            self._playing = False
+
+    def _end_recording(self, outcome: tuple[OutcomeLabel, str] | None) -> None:
+        """`_finish_recording` where no caller waits for the error (a tick, shutdown)."""
+        try:
+            self._finish_recording(outcome)
+        except DexForceError as exc:
+            log.error("the recording could not be finished: %s", exc)
+            self._recording_error = f"the recording could not be finished: {exc}"
 
     def _require_adapter(self) -> LiveAdapter:
         if self._adapter is None:
@@ -319,8 +365,11 @@ class LiveSession:
             frame=None if a is None else a.frame(),
             operator_goals=None if a is None else _goals_by_finger(a),
             model=None if a is None else a.model,
-            error=self._error,
+            error=self._error or self._recording_error,
             last_recording=self._last_recording,
+            warning=self._warning if self._writer is not None else None,
+            demo_running=self._demo_until is not None,
+            meta=meta,
         )
         with self._cond:
             self._snapshot = snap
@@ -333,13 +382,14 @@ class LiveSession:
         check_name("task", task)
         check_int("seed", seed, lo=0, hi=2**31 - 1)
         if self._writer is not None:
-            self._finish_recording()
+            self._end_recording(None)
         if self._adapter is None and self._factory is not None:
             self._adapter = self._factory()
         adapter = self._require_adapter()
         adapter.reset(task, seed)
         self._meta = adapter.meta()
-        self._playing, self._error = False, None
+        self._playing, self._error, self._recording_error = False, None, None
+        self._demo_until = None
         return self._publish()
 
     def _do_play(self, playing: bool) -> LiveSnapshot:
@@ -381,23 +431,57 @@ class LiveSession:
         adapter = self._require_adapter()
         if self._writer is not None:
             raise ConfigError(f"already recording {self._writer.path.stem}")
-        meta = adapter.meta()
+        meta, frame = adapter.meta(), adapter.frame()
+        pressing = [f for f, c in zip(adapter.fingers, in_contact(frame.f), strict=True) if c]
+        self._warning = None
+        if pressing:
+            peak = float(np.max(np.linalg.norm(frame.f, axis=-1)))
+            self._warning = (
+                f"recording starts in contact: {', '.join(pressing)} already pressing "
+                f"({peak:.2f} N at frame 0); for a whole demo reset first, or use Record demo"
+            )
+            meta = replace(meta, extra={**meta.extra, "starts_in_contact": pressing})
+            log.warning(self._warning)
         path = recording_path(self.data_dir, meta.task, new_id(meta.stage, meta.seed))
         path.parent.mkdir(parents=True, exist_ok=True)
+        assets = getattr(adapter, "scene_assets", None)
         writer = RecordingWriter(
-            path, meta, joint_names=adapter.joint_names, scene_xml=adapter.scene_xml()
+            path,
+            meta,
+            joint_names=adapter.joint_names,
+            scene_xml=adapter.scene_xml(),
+            scene_assets=None if assets is None else assets(),
         )
-        writer.write(adapter.frame())
-        self._writer = writer
+        try:
+            writer.write(frame)
+        except BaseException:
+            writer.abort()  # one frame: nothing worth salvaging
+            raise
+        self._writer, self._recording_error = writer, None
         self._next_record_t = float(adapter.data.time) + 1.0 / self.rate_hz
         return self._publish()
+
+    def _do_record_demo(self, task: str, seed: int) -> LiveSnapshot:
+        self._do_reset(task, seed)
+        adapter = self._require_adapter()
+        start, demo_s = getattr(adapter, "start_script", None), getattr(adapter, "demo_s", None)
+        if start is None or demo_s is None:
+            raise ConfigError("this live simulation has no scripted operator to record")
+        self._do_start_recording()
+        start()
+        self._demo_until = float(adapter.data.time) + float(demo_s())
+        return self._do_play(True)
 
     def _do_stop_recording(self, success: OutcomeLabel | None) -> LiveRecording:
         if self._writer is None:
             raise ConfigError("not recording")
-        recording = self._finish_recording(self._judge(success))
-        self._publish()
-        return recording
+        try:
+            return self._finish_recording(self._judge(success))
+        except DexForceError as exc:  # e.g. a full disk: the caller hears it, readers see it
+            self._recording_error = f"the recording could not be finished: {exc}"
+            raise
+        finally:
+            self._publish()
 
     def _judge(self, success: OutcomeLabel | None) -> tuple[OutcomeLabel, str]:
         """(label, reason) of a recording ending now: `success` if given, else the task's."""
@@ -409,6 +493,7 @@ class LiveSession:
     def _finish_recording(self, outcome: tuple[OutcomeLabel, str] | None = None) -> LiveRecording:
         """Close the recording labelled `outcome` (label, reason), else as the task judges."""
         writer, self._writer = self._writer, None
+        self._demo_until = None
         if writer is None:
             raise ConfigError("not recording")
         try:

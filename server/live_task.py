@@ -101,6 +101,11 @@ class TaskLiveAdapter:
         """Let the task's scripted operator drive the goals from the current fingertips."""
         self._script = OperatorScript.start(self._require(), self._seed)
 
+    def demo_s(self) -> float:
+        """How long the scripted demo of the current scene lasts (s): Stage 1's length."""
+        env = self._require()
+        return float(env.task.episode_s(env.init))
+
     def step(self) -> None:
         """Advance half a frame: operator springs + physics every physics step."""
         env = self._require()
@@ -123,6 +128,9 @@ class TaskLiveAdapter:
 
     def scene_xml(self) -> str | None:
         return self._require().scene_xml
+
+    def scene_assets(self) -> dict[str, bytes]:
+        return self._require().scene_assets
 
     def outcome(self) -> Outcome:
         """The task's judgement of the current state (label, reason)."""

@@ -27,6 +27,7 @@ import numpy as np
 
 from dexforce_core.control import force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, RecordingError
+from dexforce_core.fidelity import Forces, replay_fidelity
 from dexforce_core.kinds import OutcomeLabel
 from dexforce_core.recording import (
     Annotation,
@@ -42,7 +43,7 @@ from dexforce_core.recording.paths import (
     recording_id_from_path,
     task_files,
 )
-from dexforce_core.validate import finite_float
+from dexforce_core.validate import check_int, finite_float
 from server.paths import (
     POLICIES_DIR,
     TMP_DIR,
@@ -57,6 +58,12 @@ log = logging.getLogger(__name__)
 LABELS = catalog.LABELS
 FRAME_KEYS = ("x_o", "f", "moment", "contact", "targets", "operator")
 MAX_POINTS = 10_000
+
+
+def seconds(t: float) -> float:
+    """A duration as reported: to the microsecond (sim time summed over physics steps
+    reads 59.999999999986514 for 60 s)."""
+    return round(float(t), 6)
 
 
 class ConflictError(DexForceError):
@@ -195,6 +202,20 @@ class RecordingStore:
             "targets": x_f,
         }
 
+    def fidelity(self, task: str, rec_id: str) -> dict[str, Any] | None:
+        """A replay's force fidelity against the demo its `source_id` names, in this
+        store (`dexforce_core.fidelity.replay_fidelity`); None for other recordings."""
+        meta = self.info(task, rec_id).meta
+
+        def pair() -> tuple[Forces, Forces]:
+            demo, replay = self.reader(task, meta.source_id or ""), self.reader(task, rec_id)
+            return (
+                Forces.of(demo.arrays(), demo.meta.fingers),
+                Forces.of(replay.arrays(), replay.meta.fingers),
+            )
+
+        return replay_fidelity(meta, pair)
+
     # -- changing ----------------------------------------------------------------------
 
     @contextmanager
@@ -265,7 +286,7 @@ class RecordingStore:
                     id=recording_id_from_path(path),
                     meta=rec.meta,
                     n_frames=len(t),
-                    duration=float(t[-1] - t[0]) if len(t) else 0.0,
+                    duration=seconds(t[-1] - t[0]) if len(t) else 0.0,
                     size_bytes=st.st_size,
                     mtime=st.st_mtime,
                     has_images=rec.has_images,
@@ -343,8 +364,7 @@ def _window(t: np.ndarray, t0: float | None, t1: float | None, max_points: int) 
     hi = np.inf if t1 is None else finite_float("t1", t1)
     if hi < lo:
         raise ConfigError(f"t1={hi} must be >= t0={lo}")
-    if not isinstance(max_points, int) or not 1 <= max_points <= MAX_POINTS:
-        raise ConfigError(f"max_points must be an integer in [1, {MAX_POINTS}], got {max_points!r}")
+    check_int("max_points", max_points, lo=1, hi=MAX_POINTS)
     idx = np.flatnonzero((t >= lo) & (t <= hi))
     if len(idx) > max_points:
         idx = idx[np.unique(np.linspace(0, len(idx) - 1, max_points).round().astype(int))]

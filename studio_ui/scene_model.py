@@ -85,8 +85,19 @@ class SceneModel:
         return self.data
 
 
-def for_recording(meta: RecordingMeta, scene_xml: str | None) -> SceneModel | None:
-    """The model a recording was made in, or None when it cannot be built (logged)."""
+def scene_key(meta: RecordingMeta) -> tuple:
+    """What a task scene shows: task, variant and initial configuration. A live scene
+    and a recording of it share the key, so loading a new live demo keeps the drawn
+    scene instead of sending every mesh again."""
+    variant = str(meta.extra.get("variant", "default"))
+    return ("task", meta.task, variant, repr(meta.extra.get("init")))
+
+
+def for_recording(
+    meta: RecordingMeta, scene_xml: str | None, assets: Mapping[str, bytes] | None = None
+) -> SceneModel | None:
+    """The model a recording was made in, or None when it cannot be built (logged):
+    the task's scene, else the stored MJCF with its stored `assets`."""
     variant = str(meta.extra.get("variant", "default"))
     init = meta.extra.get("init")
     if meta.task in task_names():
@@ -95,12 +106,13 @@ def for_recording(meta: RecordingMeta, scene_xml: str | None) -> SceneModel | No
                 env = _task_env(meta.task, variant)
                 if isinstance(init, dict):
                     env.task.reset(env.model, env.data, init)  # fixtures such as a goal marker
-                return SceneModel(env.model, ("task", meta.task, variant, repr(init)))
+                return SceneModel(env.model, scene_key(meta))
         except (DexForceError, KeyError, TypeError, ValueError) as exc:
             log.warning("cannot rebuild the %s scene (%s); trying the stored MJCF", meta.task, exc)
     if scene_xml:
         try:
-            return SceneModel(model_from_scene_xml(scene_xml), ("xml", hash(scene_xml)))
+            model = model_from_scene_xml(scene_xml, assets=assets)
+            return SceneModel(model, ("xml", hash(scene_xml)))
         except DexForceError as exc:
             log.warning("cannot draw %s: %s", meta.task, exc)
     return None

@@ -1,7 +1,9 @@
 """`Studio`: the viser page -- panels wired to the server's services, drawn by one thread.
 
 The page has three modes: nothing loaded, a recording (with its companion) on the
-timeline, or live teaching. GUI callbacks (viser's thread pool or event loop) change
+timeline, or live teaching. It opens on a ready scene -- the live session reset to
+FIRST_TASK (paused) -- under a "start here" line naming the way through the tabs.
+GUI callbacks (viser's thread pool or event loop) change
 the studio's state under `_lock` and wake the `FrameLoop`; the frame thread alone
 draws, once per frame inside one `server.atomic()` block: the scene, the timeline, the
 live gizmos and the wrist image. The sim is reached only through `LiveSession`.
@@ -21,15 +23,18 @@ import viser
 
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, NotFoundError
-from server.live import LiveUnavailableError
+from server.live import LiveRecording, LiveUnavailableError
 from server.services import Services
 from studio_ui.annotate import AnnotatePanel
+from studio_ui.export_panel import ExportPanel
 from studio_ui.frame_loop import FrameLoop
+from studio_ui.import_panel import ImportPanel
 from studio_ui.live_panel import LivePanel
 from studio_ui.plot import ForceChart, live_chart
+from studio_ui.recommend import RecommendPanel
 from studio_ui.recordings import RecordingsPanel
 from studio_ui.scene import ScenePanel
-from studio_ui.scene_model import SceneModel
+from studio_ui.scene_model import SceneModel, scene_key
 from studio_ui.timeline import LIVE_WINDOW_S, TimelinePanel
 from studio_ui.tracks import Playback, SceneView, Track
 from studio_ui.training import TrainingPanel
@@ -37,6 +42,11 @@ from studio_ui.tuning import TuningPanel
 from studio_ui.wrist import WristPanel
 
 log = logging.getLogger(__name__)
+
+FIRST_TASK = "slide_cube"
+START_HERE = (
+    "**Start here:** **Live** → *Record demo* → **k_f & Stage 2** → *Run Stage 2* → **Train**"
+)
 
 
 @dataclass(frozen=True)
@@ -77,32 +87,43 @@ class Studio:
         self._fresh = self._dirty = False
         self._last_tick = time.perf_counter()
         self._last_chart = 0.0
+        self._chart_t: float | None = None  # the time the chart's cursor shows
         self._live_version = -1
         self._live_scene: SceneModel | None = None
+        self._live_state: tuple | None = None
+        self._seen_recording: LiveRecording | None = None
         self.frames_drawn = 0
 
         server.gui.set_panel_label("DexForce Studio")
-        server.initial_camera.position = (0.24, -0.20, 0.19)  # m: in front, right, above
-        server.initial_camera.look_at = (0.08, 0.04, 0.02)  # the fingertips' workspace
+        server.initial_camera.position = (0.24, -0.20, 0.17)  # m: in front, right, above
+        # Aimed below the fingertips' workspace, so the contact sits clear of the timeline.
+        server.initial_camera.look_at = (0.08, 0.04, -0.02)
         self.scene = ScenePanel(server)
         self._build_panels()
-        self.loop = FrameLoop(self._tick, self.cfg.hz)
+        self.loop = FrameLoop(self._tick, self.cfg.hz, on_exit=self.wrist.close)
 
     def _build_panels(self) -> None:
         gui, s = self.server.gui, self.services
+        self.start_here = gui.add_markdown(START_HERE)
         tabs = gui.add_tab_group()
         with tabs.add_tab("Recordings", viser.Icon.DATABASE):
             self.recordings = RecordingsPanel(
                 self.server, s.store, self.load_recording, self._load_failed
             )
+            self.export = ExportPanel(self.server, s.jobs, self.recordings.shown)
+            self.importer = ImportPanel(self.server, s.store, s.jobs, self.load_recording)
         with tabs.add_tab("Live", viser.Icon.HAND_FINGER):
-            self.live = LivePanel(self.server, s.live, self.activate_live, self._recorded)
+            self.live = LivePanel(self.server, s.live, self.activate_live)
         with tabs.add_tab("k_f & Stage 2", viser.Icon.ADJUSTMENTS_HORIZONTAL):
             self.tuning = TuningPanel(self.server, s.jobs, self)
+            with gui.add_folder("Recommended k_f"):
+                self.recommend = RecommendPanel(
+                    self.server, s.jobs, s.store.data_dir, self.tuning.set_k_f
+                )
         with tabs.add_tab("Annotate", viser.Icon.TAG):
             self.annotate = AnnotatePanel(self.server, s.store, self)
         with tabs.add_tab("Train", viser.Icon.BRAIN):
-            self.training = TrainingPanel(self.server, s.jobs, self.load_recording)
+            self.training = TrainingPanel(self.server, s.jobs, s.store, self.load_recording)
         with tabs.add_tab("View", viser.Icon.EYE):
             self.scene.add_gui(self.wake)
         self.timeline = TimelinePanel(self.server, self)
@@ -111,6 +132,16 @@ class Studio:
     def start(self) -> None:
         self.recordings.refresh()
         self.loop.start()
+        self._open_ready_scene()
+
+    def _open_ready_scene(self) -> None:
+        """Show FIRST_TASK's hand and object (live, paused) instead of an empty canvas."""
+        if not self.services.live.available or FIRST_TASK not in self.live.task.options:
+            return
+        try:
+            self.live.reset(FIRST_TASK, 0)
+        except DexForceError as exc:
+            log.warning("no ready scene: %s", exc)
 
     def stop(self) -> None:
         self.loop.stop()
@@ -132,6 +163,10 @@ class Studio:
             self.playback, self.mode, self._fresh = playback, "recording", True
         self._pause_live()
         self.annotate.show_track(primary)
+        self.training.follow_task(task)  # the dataset is the loaded recording's task
+        if task in self.live.task.options:
+            self.live.task.value = task  # type: ignore[misc]
+        self.recommend.show_task(task, str(primary.meta.extra.get("variant", "default")))
         self.recordings.refresh(select=(task, rec_id))
         self.loop.wake()
         log.info(
@@ -166,9 +201,15 @@ class Studio:
             self.mode, self._dirty = "live", True
         self.loop.wake()
 
-    def _recorded(self, task: str, rec_id: str) -> None:
-        self.recordings.refresh(select=(task, rec_id))
-        self.notify("Recorded", f"{task}/{rec_id}")
+    def _recorded(self, recording: LiveRecording) -> None:
+        """Load a recording the live session just finished (a thread of its own)."""
+        task, rec_id = recording.path.parent.name, recording.path.stem
+        try:
+            self.load_recording(task, rec_id)
+        except DexForceError as exc:
+            self.notify("Recorded, but cannot load it", f"{task}/{rec_id}: {exc}", error=True)
+            return
+        self.notify("Recorded", f"{task}/{rec_id}: {recording.label} ({recording.reason})")
 
     def _pause_live(self) -> None:
         try:
@@ -264,13 +305,16 @@ class Studio:
             fresh, dirty = self._fresh, self._dirty
             self._fresh = self._dirty = False
             t, k_f = pb.t, self.k_f
-        if not (moved or fresh or dirty):
+        # The chart and readout follow at chart_hz, and catch up with the last move (a
+        # scrub that ends within 1/chart_hz of the previous chart would leave them behind).
+        late = t != self._chart_t and now - self._last_chart >= 1.0 / self.cfg.chart_hz
+        chart_due = fresh or dirty or late
+        if not (moved or chart_due):
             return
         if fresh or self.chart is None:
             self.chart = ForceChart(pb)
         chart = self.chart
         view = pb.view_at(t, k_f)
-        chart_due = fresh or dirty or now - self._last_chart >= 1.0 / self.cfg.chart_hz
         with self.server.atomic():
             self.scene.draw(view)
             if fresh:
@@ -281,7 +325,7 @@ class Studio:
             if chart_due:
                 self.timeline.show_chart(chart, t, k_f)
                 self.timeline.show_readout(pb)
-                self._last_chart = now
+                self._last_chart, self._chart_t = now, t
             self.wrist.show(pb.primary, t)
         self.server.flush()
         self.frames_drawn += 1
@@ -297,7 +341,12 @@ class Studio:
         if snap.qpos is None:
             return
         self._live_version = snap.version
-        key = ("live", snap.task, snap.seed)
+        if snap.last_recording is not None and snap.last_recording is not self._seen_recording:
+            self._seen_recording = snap.last_recording  # a new demo: load it (off this thread)
+            threading.Thread(
+                target=self._recorded, args=(snap.last_recording,), daemon=True
+            ).start()
+        key = ("live",) if snap.meta is None else scene_key(snap.meta)
         if self._live_scene is None or self._live_scene.key != key:
             self._live_scene = None if snap.model is None else SceneModel(snap.model, key)
         frame = snap.frame
@@ -310,7 +359,17 @@ class Studio:
             force_at=frame.x_o,
             targets=force_informed_targets(frame.x_o, frame.f, k_f),
         )
-        chart_due = dirty or now - self._last_chart >= 1.0 / self.cfg.chart_hz
+        # A new state (paused, recorded...) is shown at once: the next snapshot may be a
+        # long way off (a paused sim publishes none).
+        state = (
+            snap.playing,
+            snap.script_running,
+            snap.recording_id,
+            snap.last_recording,
+            snap.error,
+        )
+        changed, self._live_state = state != self._live_state, state
+        chart_due = dirty or changed or now - self._last_chart >= 1.0 / self.cfg.chart_hz
         with self.server.atomic():
             self.scene.draw(view)
             self.live.show(snap)
@@ -322,6 +381,6 @@ class Studio:
                 )
                 self.timeline.show_live(data, series, bands, scales, snap.sim_time, status)
                 self._last_chart = now
-            self.wrist.show(None, 0.0)
+            self.wrist.show_live(self._live_scene, snap.sim_time, now)
         self.server.flush()
         self.frames_drawn += 1

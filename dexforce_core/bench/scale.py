@@ -140,7 +140,7 @@ def _speedup(rows: dict) -> dict:
 
 
 def _suspects(demo: Demo, step: float) -> dict:
-    args = (TASK, demo.variant, demo.init, demo.x_o, demo.f)
+    args = (TASK, demo.variant, demo.init, demo.x_o, demo.f, demo.arrays["t"])
     out: dict[str, Any] = {}
     ctx = mp.get_context("spawn")
     t = time.perf_counter()
@@ -192,7 +192,7 @@ def _batch_walk(pool: EpisodePool, step: float) -> int:
         for start in range(0, len(values), pool.workers):
             batch = pool.map(_trial, values[start : start + pool.workers])
             n += len(batch)
-            if any(label != "success" for _, label, _ in batch):
+            if any(label != "success" for _, label, *_ in batch):
                 break
     return n
 

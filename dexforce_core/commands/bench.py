@@ -14,6 +14,8 @@ BENCHES = {
     "recording": "dexforce_core.bench.recording",
     "tasks": "dexforce_core.bench.tasks",
     "learn": "dexforce_core.bench.learn",
+    "export": "dexforce_core.bench.export",
+    "ros2": "dexforce_core.bench.ros2",
     "scale": "dexforce_core.bench.scale",
 }
 

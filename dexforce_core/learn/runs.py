@@ -29,6 +29,7 @@ from dexforce_core.learn.rollout import policy_rollout, policy_rollouts
 from dexforce_core.learn.train import TrainCfg, train
 from dexforce_core.pipeline.episodes import Episode
 from dexforce_core.pipeline.files import write_episode
+from dexforce_core.policy_runs import RUN_FILE
 from dexforce_core.pool import open_pool
 from dexforce_core.recording import read_meta
 from dexforce_core.recording.paths import new_recording_file
@@ -37,7 +38,6 @@ from dexforce_core.validate import check_int, choice
 
 Progress = Callable[[float, str], None]
 EVAL_SEED0 = 10_000  # evaluation configurations are disjoint from demo seeds 0..N
-RUN_FILE = "run.json"
 MAX_NPROC = 64
 LOCKSTEP_BATCH = 16
 """Rollouts planned in one batch on a GPU by default."""

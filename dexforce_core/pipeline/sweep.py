@@ -2,6 +2,8 @@
 
 From k_f = 0.0045, step 0.0001 down and up until a replay fails (upper cap 0.025);
 the permissible range is the contiguous run of successful replays around 0.0045.
+Every trial also measures the replay's force fidelity against the demo
+(`dexforce_core.fidelity`).
 
 Replays run on an episode pool (`dexforce_core.pool`), each worker compiling the scene
 once. The walk keeps every worker busy: the default and both directions are replayed
@@ -9,6 +11,11 @@ at once, nearest to the default first, so a worker never waits for a batch to en
 Values past a direction's first failure may be replayed speculatively while that
 failure is still running; their trials are dropped, so the result (range and trials)
 is exactly the serial walk's whatever the number of workers or the backend.
+
+Progress is the share of the serial walk's replays done out of those that may still
+run: the whole grid both ways at first, less what a walk leaves out once it stops at a
+failure. So it only grows, reaches 1 at the end, and an ETA extrapolated from it is an
+upper bound that shortens when a walk stops early.
 """
 
 from __future__ import annotations
@@ -17,7 +24,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from dexforce_core.constants import FRAME_HZ
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
+from dexforce_core.fidelity import Forces, fidelity_report
 from dexforce_core.pipeline.episodes import replay_targets
 from dexforce_core.pool import open_pool
 from dexforce_core.tasks import TaskEnv
@@ -28,20 +37,26 @@ K_F_CAP = 0.025
 SIDES = (-1, 1)
 
 
-def _init(task: str, variant: str, init: dict, x_o: np.ndarray, f: np.ndarray) -> dict:
-    """A worker's state: the compiled scene and the demo to replay."""
-    return {"env": TaskEnv(task, variant), "init": init, "x_o": x_o, "f": f}
+def _init(
+    task: str, variant: str, init: dict, x_o: np.ndarray, f: np.ndarray, t: np.ndarray
+) -> dict:
+    """A worker's state: the compiled scene, the demo to replay and its forces."""
+    env = TaskEnv(task, variant)
+    return {"env": env, "init": init, "x_o": x_o, "f": f, "demo": Forces(t, f, env.info.fingers)}
 
 
-def _trial(w: dict, k_f: float) -> tuple[float, str, str]:
-    """One replay at `k_f` -> its result record (k_f, label, reason)."""
+def _trial(w: dict, k_f: float) -> tuple[float, str, str, dict]:
+    """One replay at `k_f` -> (k_f, outcome label, reason, fidelity report)."""
     ep = replay_targets(w["env"], w["init"], force_informed_targets(w["x_o"], w["f"], k_f))
-    return k_f, ep.outcome.label, ep.outcome.reason
+    fidelity = fidelity_report(w["demo"], Forces.of(ep.arrays, ep.fingers))
+    return k_f, ep.outcome.label, ep.outcome.reason, fidelity
 
 
 def grid(direction: int, step: float = K_F_STEP) -> list[float]:
-    """k_f values from the default outwards: down to 0 (inclusive) or up to the cap."""
-    n = int(round((K_F_DEFAULT if direction < 0 else K_F_CAP - K_F_DEFAULT) / step))
+    """k_f values from the default outwards: down to 0 (inclusive) or up to the cap, never
+    past either (a step that does not divide the span stops short of it)."""
+    span = K_F_DEFAULT if direction < 0 else K_F_CAP - K_F_DEFAULT
+    n = int(np.floor(span / step + 1e-9))
     return [round(K_F_DEFAULT + direction * step * i, 6) for i in range(1, n + 1)]
 
 
@@ -56,28 +71,35 @@ def sweep_arrays(
     backend: str | None = None,
     step: float = K_F_STEP,
     progress: Callable[[float, str], None] | None = None,
+    t: np.ndarray | None = None,
 ) -> dict:
-    """Sweep k_f for one kinesthetic demo given as arrays x_o, f (T, n, 3).
+    """Sweep k_f for one kinesthetic demo given as arrays x_o, f (T, n, 3) at times t (T,) s
+    (None: frames at 30 Hz from 0).
 
     `step` is the paper's 0.0001 m/N by default (coarser steps make quick checks);
     `workers`/`backend` choose the pool (default: the backend's CPUs). Returns {"k_min",
-    "k_max" (None if 0.0045 itself fails), "default_ok", "trials": [[k_f, label,
-    reason], ...] sorted by k_f, "workers", "backend", "step", "speculative" (replays
+    "k_max" (None if 0.0045 itself fails), "default_ok", "trials": [[k_f, label, reason,
+    fidelity], ...] sorted by k_f, "workers", "backend", "step", "speculative" (replays
     run past a failure and dropped), "busy_s" / "cpu_s" (worker wall / CPU seconds spent
-    replaying)}.
+    replaying)}; `fidelity` is the replay's `fidelity_report` against the demo.
     """
     step = finite_float("sweep step (m/N)", step, lo=1e-5, hi=0.01)
+    t = np.arange(len(f)) / FRAME_HZ if t is None else t
     walk = Walk(step)
-    with open_pool(_init, (task, variant, init, x_o, f), workers=workers, backend=backend) as pool:
+    initargs = (task, variant, init, x_o, f, t)
+    with open_pool(_init, initargs, workers=workers, backend=backend) as pool:
         while not walk.finished():
             while pool.outstanding < pool.workers and (k := walk.next_value()) is not None:
                 pool.submit(_trial, k)
             record = pool.next_done().result()
             walk.record(record)
-            if progress:
+            if progress and not walk.finished():
                 progress(walk.fraction(), f"k_f={record[0]:.4f}: {record[1]}")
         n_workers, kind, busy_s, cpu_s = pool.workers, pool.backend, pool.busy_s, pool.cpu_s
     ok = walk.default_ok
+    if progress:
+        span = f"permissible k_f [{walk.end(-1):.4f}, {walk.end(1):.4f}]"
+        progress(1.0, span if ok else f"k_f={K_F_DEFAULT:.4f} fails")
     return {
         "k_min": walk.end(-1) if ok else None,
         "k_max": walk.end(1) if ok else None,

@@ -36,6 +36,7 @@ from dexforce_core.tasks.kit import (
     joint_value,
     set_free_pose,
     set_joint,
+    yaw_of_quat,
     yaw_quat,
 )
 from dexforce_core.tasks.registry import register
@@ -78,7 +79,7 @@ class OpenAirpods(Task):
         partial="lid opened >= 15 deg but fell closed, or the case tipped over",
         duration_s=5.5,
     )
-    object_names = ("case",)
+    object_names = ("case", "lid")  # the lid on /tf too, so viewers show it open
     hand_cfg = HandCfg(palm_pos=(0.0, 0.0, 0.105))  # 10 mm lower: the index reaches the lid's arc
     # The thumb rests 6 mm above its press point (lower, it would touch the case and
     # push it while the scene settles).
@@ -191,6 +192,9 @@ class OpenAirpods(Task):
             ],
             "yaw": float(rng.uniform(-0.1, 0.1)),
         }
+
+    def init_from_pose(self, pos_w: np.ndarray, quat_w: np.ndarray, variant: str) -> dict:
+        return {"case_xy": [float(pos_w[0]), float(pos_w[1])], "yaw": yaw_of_quat(quat_w)}
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, init: dict) -> None:
         x, y = init["case_xy"]

@@ -108,3 +108,29 @@ def test_rollout_outcomes_do_not_depend_on_the_pool(replays, tmp_path, ray_clust
         reader = RecordingReader(path, validate=True)
         assert reader.meta.stage == "rollout" and reader.meta.seed in (10_000, 10_001)
         np.testing.assert_allclose(reader.arrays()["targets"][:3], alone[:3], atol=1e-5)
+
+
+def test_cli_train_selects_replays_by_their_metadata_not_their_names(replays, tmp_path):
+    """A replay renamed (or uploaded under any name) is still a replay; a demo named like a
+    replay is not."""
+    import shutil
+    import subprocess
+    import sys
+
+    data, paths = replays
+    kin = sorted(p for p in (data / "slide_cube").glob("kin-*.mcap"))[0]
+    ours = tmp_path / "data" / "slide_cube"
+    ours.mkdir(parents=True)
+    shutil.copy(paths[0], ours / "from-the-lab.mcap")
+    shutil.copy(kin, ours / "rep-looks-like-a-replay.mcap")
+    cmd = [sys.executable, "-m", "studio_ui.cli", "train", "slide_cube", "--data-dir",
+           str(tmp_path / "data"), "--size", "tiny", "--epochs", "1", "--run", "r"]  # fmt: skip
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert out.returncode == 0, out.stderr[-2000:]
+    run = json.loads((tmp_path / "data" / "policies" / "r" / "run.json").read_text())
+    assert run["recordings"] == ["from-the-lab.mcap"]
+
+
+def test_evaluate_takes_a_count_not_a_bool(tmp_path):
+    with pytest.raises(ConfigError, match="n must be an integer"):
+        evaluate(tmp_path, tmp_path, n=True)
