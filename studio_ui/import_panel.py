@@ -26,7 +26,7 @@ from server.imports import staged_import
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
 from server.store import RecordingStore
-from studio_ui.jobs_view import JobProgress, watch
+from studio_ui.jobs_view import JobProgress
 
 log = logging.getLogger(__name__)
 
@@ -94,19 +94,16 @@ class ImportPanel:
         """Stage `content` and queue its import job; None (and the reason) if refused."""
         task = None if self.task.value == NO_TASK else str(self.task.value)
         preset = None if self.map and "preset" in self.map else self.preset_name
-        try:
+
+        def stage_and_submit() -> JobRecord:
             with staged_import(self.store.data_dir) as staged:
                 staged.file.write(content)
-                job = staged.submit(
+                return staged.submit(
                     self.jobs, filename, map=self.map, preset=preset, task=task,
                     stage=str(self.stage.value),
                 )  # fmt: skip
-        except DexForceError as exc:
-            self.progress.fail(str(exc))
-            return None
-        self.progress.show(job)
-        watch(self.jobs, job.id, self.progress.show, self._done)
-        return job
+
+        return self.progress.follow(self.jobs, stage_and_submit, self._done)
 
     def _done(self, job: JobRecord) -> None:
         if job.state != "succeeded" or not job.result:

@@ -19,6 +19,7 @@ from typing import Literal
 
 import viser
 
+from dexforce_core.errors import DexForceError
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
 
@@ -91,6 +92,24 @@ class JobProgress:
         """Show an error that happened before a job existed (e.g. invalid parameters)."""
         self.bar.visible = False
         self.status.content = f"⚠ {message}"
+
+    def follow(
+        self,
+        jobs: JobRunner,
+        submit: Callable[[], JobRecord],
+        on_done: Callable[[JobRecord], None] | None = None,
+    ) -> JobRecord | None:
+        """Run `submit` (which reads the form and submits a job) and follow the job here
+        until it ends, then `on_done`; a DexForceError from `submit` (a bad field, a
+        refused job) is shown instead and None returned."""
+        try:
+            job = submit()
+        except DexForceError as exc:
+            self.fail(str(exc))
+            return None
+        self.show(job)
+        watch(jobs, job.id, self.show, on_done)
+        return job
 
 
 def watch(

@@ -22,7 +22,7 @@ from dexforce_core.pipeline.recommend_cache import latest
 from dexforce_core.tasks import get_task, task_names
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
-from studio_ui.jobs_view import JobProgress, watch
+from studio_ui.jobs_view import JobProgress
 
 
 class RecommendPanel:
@@ -99,14 +99,9 @@ class RecommendPanel:
             "n": int(self.n.value),
             "step": float(self.step.value),
         }
-        try:
-            job = self.jobs.submit("recommend", params)
-        except DexForceError as exc:
-            self.progress.fail(str(exc))
-            return None
-        self.progress.show(job)
-        watch(self.jobs, job.id, self.progress.show, self._done)
-        return job
+        return self.progress.follow(
+            self.jobs, lambda: self.jobs.submit("recommend", params), self._done
+        )
 
     def _done(self, job: JobRecord) -> None:
         if job.state == "succeeded" and job.result:

@@ -34,7 +34,7 @@ from server.job_kinds import ReplayParams, SweepParams
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
 from studio_ui.fields import CheckedField, field_adapter
-from studio_ui.jobs_view import JobProgress, watch
+from studio_ui.jobs_view import JobProgress
 from studio_ui.plot import CURSOR_COLOR, with_cursor
 from studio_ui.tracks import Track
 
@@ -181,15 +181,12 @@ class TuningPanel:
     def _submit_replay(self, params: dict, on_done) -> JobRecord | None:
         """Submit a `replay` job at the k_f shown (with wrist images when the box is
         ticked) and follow it; an invalid k_f is shown and nothing runs."""
-        try:
-            images = bool(self.images.value)
-            job = self.jobs.submit("replay", {**params, "k_f": self.k_f, "images": images})
-        except DexForceError as exc:
-            self.replay_progress.fail(str(exc))
-            return None
-        self.replay_progress.show(job)
-        watch(self.jobs, job.id, self.replay_progress.show, on_done)
-        return job
+        images = bool(self.images.value)
+        return self.replay_progress.follow(
+            self.jobs,
+            lambda: self.jobs.submit("replay", {**params, "k_f": self.k_f, "images": images}),
+            on_done,
+        )
 
     def _replay_done(self, job: JobRecord) -> None:
         if job.state != "succeeded" or not job.result:
@@ -231,15 +228,12 @@ class TuningPanel:
         if demo is None:
             self.sweep_progress.fail("Load a Stage-1 (kinesthetic) recording to sweep k_f on it.")
             return None
-        try:
-            ref = {"task": demo.task, "id": demo.id}
-            job = self.jobs.submit("sweep", {"recording": ref, "step": self.sweep_step.value()})
-        except DexForceError as exc:
-            self.sweep_progress.fail(str(exc))
-            return None
-        self.sweep_progress.show(job)
-        watch(self.jobs, job.id, self.sweep_progress.show, self._sweep_done)
-        return job
+        ref = {"task": demo.task, "id": demo.id}
+        return self.sweep_progress.follow(
+            self.jobs,
+            lambda: self.jobs.submit("sweep", {"recording": ref, "step": self.sweep_step.value()}),
+            self._sweep_done,
+        )
 
     def _sweep_done(self, job: JobRecord) -> None:
         if job.state != "succeeded" or not job.result:
