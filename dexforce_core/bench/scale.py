@@ -36,9 +36,9 @@ from dexforce_core import raycluster
 from dexforce_core.control import K_F_DEFAULT
 from dexforce_core.kinds import ModelSize
 from dexforce_core.learn.runs import evaluate, train_policy
-from dexforce_core.pipeline import collect, load_demo, replay_all
+from dexforce_core.pipeline import collect, load_demo, replay_all, sweep
 from dexforce_core.pipeline.files import Demo
-from dexforce_core.pipeline.sweep import _init, _trial, grid, sweep_arrays
+from dexforce_core.pipeline.sweep import _init, _trial, grid
 from dexforce_core.pool import EpisodePool, local_cpus, open_pool
 from dexforce_core.tasks import TaskEnv
 
@@ -58,15 +58,27 @@ def run(quick: bool = False) -> dict:
         demos = collect(TASK, 2, 0, data, workers=1)["recordings"]
         demo = load_demo(demos[0])
         out["sweep_suspects"] = _suspects(demo, step)
+        sweep_rows: dict[str, dict] = {}
+        eval_rows: dict[str, dict] = {}
+        local, on_ray = SETUPS[:2], SETUPS[2:]
+        # The local pool first, before Ray starts: an idle local cluster's processes
+        # take CPU of their own, which measured the local pool 0.74 of ideal beside it
+        # and 0.99 alone on the same machine.
+        for b, w in local:
+            sweep_rows[f"{b} x{w}"] = _sweep(demos[0], step, w, b)
+        replays = [r["recording"] for r in replay_all(demos, data, workers=1)["replays"]]
+        size: ModelSize = "tiny" if quick else "small"
+        train_policy(replays, data / "policies" / "bench", epochs=1, size=size)
+        for b, w in local:
+            eval_rows[f"{b} x{w}"] = _evaluate(data, n_eval, w, b)
         t = time.perf_counter()
         raycluster.connect(log_to_driver=False)
         out["ray_start_s"] = round(time.perf_counter() - t, 2)
         _warm_ray()
-        out["sweep"] = {f"{b} x{w}": _sweep(demo, step, w, b) for b, w in SETUPS}
-        replays = [r["recording"] for r in replay_all(demos, data, workers=1)["replays"]]
-        size: ModelSize = "tiny" if quick else "small"
-        train_policy(replays, data / "policies" / "bench", epochs=1, size=size)
-        out["evaluate"] = {f"{b} x{w}": _evaluate(data, n_eval, w, b) for b, w in SETUPS}
+        for b, w in on_ray:
+            sweep_rows[f"{b} x{w}"] = _sweep(demos[0], step, w, b)
+            eval_rows[f"{b} x{w}"] = _evaluate(data, n_eval, w, b)
+        out["sweep"], out["evaluate"] = sweep_rows, eval_rows
         out["speedup"] = {k: _speedup(out[k]) for k in ("sweep", "evaluate")}
         out["ray_task_overhead_ms"] = _ray_overhead()
         raycluster.shutdown()
@@ -85,19 +97,8 @@ def _timed(fn: Callable[[], Any]) -> tuple[Any, dict]:
     return value, {"seconds": round(time.perf_counter() - t, 2), "load_avg": [load, _load()]}
 
 
-def _sweep(demo: Demo, step: float, workers: int, backend: str) -> dict:
-    result, row = _timed(
-        lambda: sweep_arrays(
-            TASK,
-            demo.init,
-            demo.x_o,
-            demo.f,
-            variant=demo.variant,
-            workers=workers,
-            backend=backend,
-            step=step,
-        )  # fmt: skip
-    )
+def _sweep(recording: Path, step: float, workers: int, backend: str) -> dict:
+    result, row = _timed(lambda: sweep(recording, workers=workers, backend=backend, step=step))
     row.update(
         trials=len(result["trials"]), speculative=result["speculative"],
         k_range=[result["k_min"], result["k_max"]],

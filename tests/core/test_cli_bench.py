@@ -85,3 +85,20 @@ def test_bench_ros2_quick_prints_json():
     assert result["bag_s"] == 4.0 and result["frames"] >= 4 * 30 - 2
     assert result["images"] >= result["frames"] - 1
     assert result["bag_s_per_cpu_s"] > 0 and result["peak_rss_mib"] > 50
+
+
+def test_bench_scale_quick_gets_one_answer_on_every_pool():
+    """`dexforce bench scale --quick`: its own local Ray and torchrun, about 80 s here."""
+    result = _bench_quick("scale", timeout=480)
+    sweeps, evals = result["sweep"], result["evaluate"]
+    assert set(sweeps) == set(evals) == {"local x1", "local x2", "ray x1", "ray x2"}
+    # Where the episodes ran changes how long they took, never what they gave.
+    assert len({tuple(row["k_range"]) for row in sweeps.values()}) == 1
+    assert len({row["trials"] for row in sweeps.values()}) == 1
+    assert len({tuple(row["outcomes"]) for row in evals.values()}) == 1
+    assert sum(evals["local x1"]["outcomes"]) == 4
+    for kind in ("sweep", "evaluate"):
+        for backend in ("local", "ray"):
+            assert result["speedup"][kind][backend]["speedup"] > 0
+    assert result["ray_task_overhead_ms"]["round_trip"] > 0
+    assert result["train"]["nproc 2 x1 threads"]["samples_per_s"] > 0
