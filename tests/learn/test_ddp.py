@@ -111,5 +111,12 @@ def test_train_policy_nproc_2_runs_torchrun(tmp_path) -> None:
     assert load_policy(run).cfg.down_dims == (64, 128)
     assert json.loads((run / "metrics.json").read_text())["epochs"][-1]["epoch"] == 2
     assert not (run / ".torchrun-args.json").exists()
+    # Resumed on 2 ranks: the step count and the epochs go on from the checkpoint.
+    more = train_policy(
+        catalog.find(tmp_path, "slide_cube", stage="replay"), run, nproc=2, epochs=3,
+        size="tiny", batch_size=8, resume=True,
+    )  # fmt: skip
+    assert more["epochs"] == 3 and more["steps"] == summary["steps"] * 3 // 2
+    assert json.loads((run / "metrics.json").read_text())["epochs"][-1]["epoch"] == 3
     with pytest.raises(ConfigError, match="nproc"):
         train_policy([], run, nproc=0)
