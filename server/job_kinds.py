@@ -9,13 +9,15 @@ Keyword arguments each built-in kind passes (every function also gets `progress`
 `out_dir` is the data dir, under which recordings go to `<task>/<id>.mcap` (where the
 store lists them):
 - collect  `dexforce_core.pipeline:collect(task, n, seed, out_dir, variant)`
-- replay   `dexforce_core.pipeline:replay(recording, out_dir, k_f, targets, images)`
+- replay   `dexforce_core.pipeline:replay_job(out_dir, recording | recordings, k_f, targets,
+           images)`: one recording (the single replay's result) or many in parallel
+           (per-recording outcomes); `task` + `label` select a task's kinesthetic demos
 - sweep    `dexforce_core.pipeline:sweep(recording, workers, step)`
 - recommend `dexforce_core.pipeline:recommend(task, data_dir, n, step, variant, workers)`:
            the task's demos under the data dir; cached in `<task>/recommend.json`
 - train    `dexforce_core.learn.runs:train_policy(recordings, out_dir, observation, action,
-           epochs, seed, resume, size, batch_size, goal)`: recordings = Stage-2 paths,
-           out_dir = policies/<run>
+           epochs, seed, resume, size, batch_size, goal, nproc, precision)`:
+           recordings = Stage-2 paths, out_dir = policies/<run>
 - evaluate `dexforce_core.learn.runs:evaluate(checkpoint, out_dir, n, variant, seed)`:
            checkpoint = the run folder policies/<run>, out_dir = the data dir
 - export   `dexforce_core.interop.export:export(format, recordings, out, fps, action, images,
@@ -36,7 +38,7 @@ import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
@@ -57,7 +59,7 @@ from dexforce_core.kinds import (
 )
 from dexforce_core.pipeline.sweep import K_F_STEP as K_F_SWEEP_STEP
 from dexforce_core.policy_runs import has_checkpoint
-from dexforce_core.recording import read_meta
+from dexforce_core.recording import catalog, read_meta
 from dexforce_core.recording.catalog import LabelFilter
 from server.paths import NAME_PATTERN, existing_recording, export_dir, policy_dir, staged_import
 
@@ -135,16 +137,32 @@ def _check_variant(task: str, variant: str) -> None:
 
 
 class ReplayParams(_Params):
-    """Stage 2: replay a demo's targets with the impedance controller."""
+    """Stage 2: replay demos' targets with the impedance controller: one `recording`, a
+    list of `recordings`, or every kinesthetic recording of `task` (with `label`, only
+    those labelled so); many are replayed in parallel."""
 
-    recording: RecordingRef
+    recording: RecordingRef | None = None
+    recordings: list[RecordingRef] | None = Field(None, min_length=1, max_length=10_000)
+    task: TaskName | None = None
+    label: LabelFilter | None = Field(None, description="with task: only demos labelled so")
     k_f: KF = K_F_DEFAULT
     targets: TargetKind = "force_informed"
     images: bool = False
 
+    @model_validator(mode="after")
+    def _one_selection(self) -> ReplayParams:
+        given = [n for n in ("recording", "recordings", "task") if getattr(self, n) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                f"give exactly one of recording, recordings or task (got {given or 'none'})"
+            )
+        if self.label is not None and self.task is None:
+            raise ValueError("label filters the demos of a task: give task too")
+        return self
+
 
 class SweepParams(_Params):
-    """The k_f sensitivity sweep of one demo; `workers` None = all cores."""
+    """The k_f sensitivity sweep of one demo; `workers` None = all the backend's CPUs."""
 
     recording: RecordingRef
     workers: int | None = Field(None, ge=1, le=256)
@@ -190,6 +208,8 @@ class TrainParams(_Params):
     goal: bool = Field(
         True, description="state variants observe the task's goal marker, as the image does"
     )
+    nproc: int = Field(1, ge=1, le=64, description="data-parallel ranks (torchrun): GPUs or CPUs")
+    precision: Literal["fp32", "bf16"] = Field("fp32", description="bf16: autocast on GPUs")
 
 
 class EvaluateParams(_Params):
@@ -316,13 +336,20 @@ def _replayable(data_dir: Path, ref: RecordingRef) -> Path:
 
 
 def _replay(p: ReplayParams, ctx: JobContext) -> dict[str, Any]:
-    return {
-        "recording": _replayable(ctx.data_dir, p.recording),
-        "out_dir": ctx.data_dir,
-        "k_f": p.k_f,
-        "targets": p.targets,
-        "images": p.images,
-    }
+    chosen: dict[str, Any]
+    if p.recording is not None:
+        chosen = {"recording": _replayable(ctx.data_dir, p.recording)}
+    elif p.recordings is not None:
+        chosen = {"recordings": [_replayable(ctx.data_dir, r) for r in p.recordings]}
+    else:
+        task = str(p.task)
+        found = catalog.find(ctx.data_dir, task, stage="kinesthetic", label=p.label)
+        if not found:
+            which = f" labelled {p.label}" if p.label else ""
+            raise ConfigError(f"no kinesthetic recordings of {task}{which} to replay")
+        chosen = {"recordings": found}
+    return {**chosen, "out_dir": ctx.data_dir, "k_f": p.k_f, "targets": p.targets,
+            "images": p.images}  # fmt: skip
 
 
 def _sweep(p: SweepParams, ctx: JobContext) -> dict[str, Any]:
@@ -354,7 +381,10 @@ def _train(p: TrainParams, ctx: JobContext) -> dict[str, Any]:
         raise ConfigError(str(exc)) from None
     if p.resume and not out.is_dir():
         raise ConfigError(f"cannot resume policy run {run!r}: it does not exist")
-    fields = ("observation", "action", "epochs", "seed", "resume", "size", "batch_size", "goal")
+    fields = (
+        "observation", "action", "epochs", "seed", "resume", "size", "batch_size", "goal",
+        "nproc", "precision",
+    )  # fmt: skip
     return {"recordings": paths, "out_dir": out, **{f: getattr(p, f) for f in fields}}
 
 
@@ -439,7 +469,11 @@ def default_kinds() -> JobKinds:
                 "Stage-1 demos",
             ),
             JobKind(
-                "replay", ReplayParams, "dexforce_core.pipeline:replay", _replay, "Stage-2 replay"
+                "replay",
+                ReplayParams,
+                "dexforce_core.pipeline:replay_job",
+                _replay,
+                "Stage-2 replays",
             ),
             JobKind(
                 "sweep", SweepParams, "dexforce_core.pipeline:sweep", _sweep, "k_f sensitivity"

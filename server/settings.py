@@ -13,11 +13,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dexforce_core.errors import ConfigError
-from dexforce_core.validate import check_int
+from dexforce_core.raycluster import check_address
+from dexforce_core.validate import check_int, choice
 
 TOKEN_ENV = "DEXFORCE_TOKEN"
 LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
 MIB = 1024 * 1024
+EXECUTORS = ("local", "ray")
 
 
 def _env_token() -> str | None:
@@ -48,6 +50,9 @@ class Settings:
             (e.g. the machine's DNS name when binding 0.0.0.0).
         max_upload_bytes: request body cap (uploads included), bytes.
         max_workers: job worker processes running at once.
+        executor: where jobs run: "local" (a process per job) or "ray" (Ray tasks).
+        ray_address: with "ray": "auto" or the head's HOST:PORT; None starts a local
+            Ray on loopback.
     """
 
     host: str = "127.0.0.1"
@@ -57,6 +62,8 @@ class Settings:
     extra_hosts: tuple[str, ...] = ()
     max_upload_bytes: int = 256 * MIB
     max_workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    executor: str = "local"
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "data_dir", Path(self.data_dir))
@@ -66,6 +73,11 @@ class Settings:
         check_int("port", self.port, lo=0, hi=65535)
         check_int("max_upload_bytes", self.max_upload_bytes, lo=1)
         check_int("max_workers", self.max_workers, lo=1)
+        choice("executor", self.executor, EXECUTORS)
+        if self.ray_address is not None:
+            if self.executor != "ray":
+                raise ConfigError("ray_address (--ray-address) needs the ray executor")
+            check_address(self.ray_address)
         if not is_loopback(self.host) and not self.token:
             raise ConfigError(
                 f"refusing to bind {self.host!r} without a token: set --token or "

@@ -1,4 +1,4 @@
-"""k_f and Stage 2: the k_f slider + number, "Run Stage 2" and "Sweep k_f".
+"""k_f and Stage 2: the k_f slider + number, "Run Stage 2", "Replay all" and "Sweep k_f".
 
 - k_f (m/N): a slider and an exact field over the allowed range, kept equal; the
   field is checked by the replay job's own k_f validator (a bad value is shown with
@@ -7,6 +7,8 @@
 - "Run Stage 2" submits a `replay` job of the loaded Stage-1 demo with the current
   k_f; when it succeeds the outcome is shown and the replay is loaded together with
   its source, so both play on one timeline.
+- "Replay all" submits one `replay` job of every successful Stage-1 demo of the loaded
+  demo's task at the current k_f (replayed in parallel) and shows the outcome counts.
 - "with wrist images" makes Stage 2 record the wrist camera (what rgb policies need);
   `images` is the choice, for any replay started from this tab.
 - "Sweep k_f" submits a `sweep` job (at the step shown: the paper's 0.0001 m/N, or
@@ -32,7 +34,7 @@ from server.job_kinds import ReplayParams, SweepParams
 from server.jobdb import JobRecord
 from server.jobs import JobRunner
 from studio_ui.fields import CheckedField, field_adapter
-from studio_ui.jobs_view import JobProgress, watch
+from studio_ui.jobs_view import JobProgress
 from studio_ui.plot import CURSOR_COLOR, with_cursor
 from studio_ui.tracks import Track
 
@@ -104,6 +106,9 @@ class TuningPanel:
                 "with wrist images", False, hint="record the wrist camera (rgb policies need it)"
             )
             self.replay_button = gui.add_button("Run Stage 2", icon=viser.Icon.PLAYER_PLAY)
+            self.replay_all_button = gui.add_button(
+                "Replay all", icon=viser.Icon.PLAYER_TRACK_NEXT, hint="every successful demo"
+            )
             self.replay_progress = JobProgress(server)
         with gui.add_folder("k_f sensitivity"):
             self.sweep_step = CheckedField(
@@ -141,6 +146,10 @@ class TuningPanel:
         def _(_event) -> None:
             self.run_stage2()
 
+        @self.replay_all_button.on_click
+        def _(_event) -> None:
+            self.replay_all()
+
         @self.sweep_button.on_click
         def _(_event) -> None:
             self.run_sweep()
@@ -166,16 +175,18 @@ class TuningPanel:
         if demo is None:
             self.replay_progress.fail("Load a Stage-1 (kinesthetic) recording to replay it.")
             return None
-        try:
-            ref = {"task": demo.task, "id": demo.id}
-            params = {"recording": ref, "k_f": self.k_f, "images": bool(self.images.value)}
-            job = self.jobs.submit("replay", params)
-        except DexForceError as exc:
-            self.replay_progress.fail(str(exc))
-            return None
-        self.replay_progress.show(job)
-        watch(self.jobs, job.id, self.replay_progress.show, self._replay_done)
-        return job
+        ref = {"task": demo.task, "id": demo.id}
+        return self._submit_replay({"recording": ref}, self._replay_done)
+
+    def _submit_replay(self, params: dict, on_done) -> JobRecord | None:
+        """Submit a `replay` job at the k_f shown (with wrist images when the box is
+        ticked) and follow it; an invalid k_f is shown and nothing runs."""
+        images = bool(self.images.value)
+        return self.replay_progress.follow(
+            self.jobs,
+            lambda: self.jobs.submit("replay", {**params, "k_f": self.k_f, "images": images}),
+            on_done,
+        )
 
     def _replay_done(self, job: JobRecord) -> None:
         if job.state != "succeeded" or not job.result:
@@ -190,6 +201,26 @@ class TuningPanel:
         if made:
             self.c.load_recording(made[0]["task"], made[0]["id"])
 
+    def replay_all(self) -> JobRecord | None:
+        """Submit the batch replay of the loaded demo's task (its successful demos)."""
+        demo = self.c.stage1_track()
+        if demo is None:
+            self.replay_progress.fail("Load a Stage-1 recording: Replay all replays its task.")
+            return None
+        params = {"task": demo.task, "label": "success"}
+        return self._submit_replay(params, self._replay_all_done)
+
+    def _replay_all_done(self, job: JobRecord) -> None:
+        if job.state != "succeeded" or not job.result:
+            self.c.notify("Replay all did not run", job.message or job.state, error=True)
+            return
+        r = job.result
+        n = r.get("n", 0)
+        said = ", ".join(f"{k} {label}" for label, k in r.get("counts", {}).items() if k)
+        self.replay_progress.status.content = (
+            f"**Replayed {n} demo{'' if n == 1 else 's'}** at k_f = {r.get('k_f', 0):g} m/N: {said}"
+        )
+
     # -- sweep -------------------------------------------------------------------------
 
     def run_sweep(self) -> JobRecord | None:
@@ -197,15 +228,12 @@ class TuningPanel:
         if demo is None:
             self.sweep_progress.fail("Load a Stage-1 (kinesthetic) recording to sweep k_f on it.")
             return None
-        try:
-            ref = {"task": demo.task, "id": demo.id}
-            job = self.jobs.submit("sweep", {"recording": ref, "step": self.sweep_step.value()})
-        except DexForceError as exc:
-            self.sweep_progress.fail(str(exc))
-            return None
-        self.sweep_progress.show(job)
-        watch(self.jobs, job.id, self.sweep_progress.show, self._sweep_done)
-        return job
+        ref = {"task": demo.task, "id": demo.id}
+        return self.sweep_progress.follow(
+            self.jobs,
+            lambda: self.jobs.submit("sweep", {"recording": ref, "step": self.sweep_step.value()}),
+            self._sweep_done,
+        )
 
     def _sweep_done(self, job: JobRecord) -> None:
         if job.state != "succeeded" or not job.result:

@@ -7,6 +7,8 @@ import importlib
 import json
 from pathlib import Path
 
+from dexforce_core.commands.pipeline import add_pool_arguments, pool_options
+
 BENCHES = {
     "sim": "dexforce_core.bench.sim",
     "recording": "dexforce_core.bench.recording",
@@ -14,6 +16,7 @@ BENCHES = {
     "learn": "dexforce_core.bench.learn",
     "export": "dexforce_core.bench.export",
     "ros2": "dexforce_core.bench.ros2",
+    "scale": "dexforce_core.bench.scale",
 }
 
 
@@ -30,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--variant", help="bench tasks: this task variant (e.g. ood) for the tasks that have it"
     )
+    add_pool_arguments(p)  # bench tasks: where its episodes run
     p.set_defaults(func=_run)
 
 
@@ -48,6 +52,7 @@ def _run(args: argparse.Namespace) -> int:
                 )
                 if v is not None
             }
+            | pool_options(args)
         )
     result = module.run(**kwargs)
     if args.name == "tasks" and args.plot:

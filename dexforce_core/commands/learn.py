@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from dexforce_core.commands.pipeline import run_with_bar
+from dexforce_core.commands.pipeline import add_pool_arguments, pool_options, run_with_bar
 from dexforce_core.kinds import ACTIONS, MODEL_SIZES, OBSERVATIONS
 
 
@@ -31,6 +31,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--threads", type=int, default=None, help="torch threads (1 is fastest on a busy CPU)"
     )
     p.add_argument(
+        "--nproc", type=int, default=1,
+        help="data-parallel ranks under torchrun: one per GPU (NCCL), or CPU processes (gloo)",
+    )  # fmt: skip
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N (default: auto)")
+    p.add_argument(
+        "--precision", default="fp32", choices=("fp32", "bf16"), help="bf16: autocast (GPUs)"
+    )
+    p.add_argument(
         "--no-goal",
         dest="goal",
         action="store_false",
@@ -46,6 +54,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=30)
     p.add_argument("--variant", default="default")
     p.add_argument("--seed", type=int, default=10_000)
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N (default: auto)")
+    p.add_argument(
+        "--batch", type=int, default=None,
+        help="rollouts stepped in lockstep, one batched inference each step (default on CUDA: 16)",
+    )  # fmt: skip
+    add_pool_arguments(p)
     p.set_defaults(func=_evaluate)
 
     p = sub.add_parser("report", help="compare evaluated policy runs: rates, Fisher's test, plot")
@@ -77,6 +91,9 @@ def _train(args: argparse.Namespace) -> int:
         threads=args.threads,
         goal=args.goal,
         limit=args.limit,
+        nproc=args.nproc,
+        device=args.device,
+        precision=args.precision,
     )
     summary.pop("recordings", None)
     print(json.dumps(summary))
@@ -94,6 +111,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         n=args.n,
         variant=args.variant,
         seed=args.seed,
+        device=args.device,
+        batch=args.batch,
+        **pool_options(args),
     )
     print(json.dumps({k: v for k, v in result.items() if k != "recordings"}))
     return 0

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from dexforce_core.commands.pipeline import run_with_bar
+from dexforce_core.commands.pipeline import add_pool_arguments, pool_options, run_with_bar
 from dexforce_core.constants import RECOMMEND_K_F_STEP
 
 
@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--variant", default="default", help="demos of this task variant")
     p.add_argument("--data-dir", type=Path, default=Path("recordings"))
-    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    add_pool_arguments(p)
     p.add_argument("--plot", type=Path, help="also draw force error against k_f to this PNG")
     p.set_defaults(func=_recommend)
 
@@ -36,7 +36,7 @@ def _recommend(args: argparse.Namespace) -> int:
 
     result = run_with_bar(
         f"recommend {args.task}", recommend, args.task, args.data_dir,
-        n=args.n, step=args.step, variant=args.variant, workers=args.workers,
+        n=args.n, step=args.step, variant=args.variant, **pool_options(args),
     )  # fmt: skip
     print(summary(result), file=sys.stderr)
     if args.plot:

@@ -1,5 +1,6 @@
 """The DexForce pipeline: Stage-1 collection, Stage-2 replay, the k_f sweep and recommendation."""
 
+from dexforce_core.pipeline.batch import replay_all, replay_job
 from dexforce_core.pipeline.episodes import (
     Episode,
     FrameCollector,
@@ -23,6 +24,8 @@ __all__ = [
     "load_demo",
     "recommend",
     "replay",
+    "replay_all",
+    "replay_job",
     "replay_targets",
     "sweep",
     "sweep_arrays",

@@ -53,9 +53,12 @@ def recommend(
     step: float = RECOMMEND_K_F_STEP,
     variant: str = "default",
     workers: int | None = None,
+    backend: str | None = None,
     progress: Progress | None = None,
 ) -> dict:
     """Recommend k_f for `task` from its demos under `data_dir` (see the module docstring).
+    Each demo's sweep runs on an episode pool (`workers`/`backend`, see dexforce_core.pool),
+    whose choice does not change the result or its cache key.
 
     ConfigError for invalid arguments or when there is no successful demo to sweep. The
     result says "cached": True when it was served from the cache."""
@@ -77,13 +80,13 @@ def recommend(
     t0 = time.perf_counter()
     sweeps: dict[str, dict] = {}
     for i, demo in enumerate(demos):
-        # Whole demos are the progress unit (they take alike); the sweep's own fraction
-        # restarts per direction, so only its message is passed on.
-        done, head = i / len(demos), f"demo {i + 1}/{len(demos)} {demo.id}"
-        progress(done, f"{head}: sweeping k_f")
+        # Each demo is an equal share of the bar, filled by its sweep's own (monotone)
+        # fraction of replays done.
+        head = f"demo {i + 1}/{len(demos)} {demo.id}"
+        progress(i / len(demos), f"{head}: sweeping k_f")
         sweeps[demo.id] = sweep_arrays(
-            task, demo.init, demo.x_o, demo.f, variant=variant, workers=workers, step=step,
-            t=demo.arrays["t"], progress=_relay(progress, done, head),
+            task, demo.init, demo.x_o, demo.f, variant=variant, workers=workers, backend=backend,
+            step=step, t=demo.arrays["t"], progress=_relay(progress, i, len(demos), head),
         )  # fmt: skip
     result = {"task": task, "variant": variant, "step": step, **summarise(sweeps)}
     result["seconds"] = round(time.perf_counter() - t0, 1)
@@ -92,8 +95,9 @@ def recommend(
     return {**result, "cached": False}
 
 
-def _relay(progress: Progress, done: float, head: str) -> Progress:
-    return lambda _fraction, message: progress(done, f"{head}: {message}")
+def _relay(progress: Progress, i: int, n: int, head: str) -> Progress:
+    """Demo `i` of `n`'s sweep progress as a share of the whole bar."""
+    return lambda fraction, message: progress((i + fraction) / n, f"{head}: {message}")
 
 
 def summarise(sweeps: Mapping[str, dict]) -> dict:

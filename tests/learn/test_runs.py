@@ -86,6 +86,30 @@ def test_train_rejects_bad_arguments(replays, tmp_path):
         train_policy(paths, tmp_path / "r", observation="depth")
 
 
+def test_rollout_outcomes_do_not_depend_on_the_pool(replays, tmp_path, ray_cluster):
+    data, paths = replays
+    train_policy(paths, tmp_path / "run", epochs=2, size="tiny", batch_size=16)
+    runs = [
+        evaluate(tmp_path / "run", tmp_path / f"{b}{w}", n=2, workers=w, backend=b)
+        for b, w in (("local", 1), ("local", 2), ("ray", 2))
+    ]
+    targets = [[RecordingReader(p).arrays()["targets"] for p in r["recordings"]] for r in runs]
+    labels = [[RecordingReader(p).meta.success for p in r["recordings"]] for r in runs]
+    assert labels[0] == labels[1] == labels[2]
+    assert [RecordingReader(p).meta.seed for p in runs[1]["recordings"]] == [10_000, 10_001]
+    for other in targets[1:]:  # the very same actions, wherever each rollout ran
+        for a, b in zip(targets[0], other, strict=True):
+            np.testing.assert_array_equal(a, b)
+    # The GPU path on the CPU: both rollouts in lockstep, one batched inference per plan;
+    # each keeps its own noise, so its first plan is the unbatched one up to float sums.
+    both = evaluate(tmp_path / "run", tmp_path / "lockstep", n=2, batch=2, device="cpu")
+    assert both["success"] + both["partial"] + both["failure"] == 2
+    for path, alone in zip(both["recordings"], targets[0], strict=True):
+        reader = RecordingReader(path, validate=True)
+        assert reader.meta.stage == "rollout" and reader.meta.seed in (10_000, 10_001)
+        np.testing.assert_allclose(reader.arrays()["targets"][:3], alone[:3], atol=1e-5)
+
+
 def test_cli_train_selects_replays_by_their_metadata_not_their_names(replays, tmp_path):
     """A replay renamed (or uploaded under any name) is still a replay; a demo named like a
     replay is not."""

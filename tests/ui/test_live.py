@@ -11,7 +11,11 @@ from dexforce_core.recording import RecordingReader
 
 def test_dragging_a_handle_moves_the_finger(studio, probe):
     probe.set_gui(studio.live.task, TASK)
-    probe.click(studio.live.reset_button)
+    eventually(lambda: studio.live.task.value == TASK, what="the task chosen")
+    # Reset here, not by a click: viser runs a click's callback on a thread pool, so on a
+    # busy machine a clicked reset could land after the drag below and put the goal back
+    # on the tip (the button itself is clicked in test_fields and the tests below).
+    studio.live.reset()
     gizmo = eventually(lambda: studio.live.gizmos.get("ff"), what="the ff gizmo")
     start = eventually(lambda: studio.services.live.snapshot().frame, what="a live frame").x_o[0]
     eventually(lambda: np.allclose(gizmo.position, start, atol=1e-6), what="gizmo on the tip")
