@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pool_fns
 import pytest
+from proc_testlib import alive
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.pool import (
@@ -116,18 +117,9 @@ def test_forked_workers_exit_when_their_caller_is_killed(tmp_path: Path) -> None
         caller.send_signal(signal.SIGKILL)
         caller.wait()
     deadline = time.monotonic() + 10
-    while any(_alive(p) for p in workers):
+    while any(alive(p) for p in workers):
         assert time.monotonic() < deadline, "a pool worker outlived its caller"
         time.sleep(0.05)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    stat = Path(f"/proc/{pid}/stat")
-    return stat.exists() and not stat.read_text().split(") ")[-1].startswith("Z")
 
 
 def test_backend_and_worker_count_come_from_the_backend(monkeypatch, ray_cluster) -> None:

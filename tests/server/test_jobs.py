@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
 import pytest
+from proc_testlib import alive
 from server_test_jobs import TEST_KINDS, NoParams
 
 from dexforce_core.errors import ConfigError
@@ -65,19 +65,9 @@ def test_cancel_also_stops_the_jobs_own_children(runner: JobRunner, tmp_path: Pa
     runner.cancel(job.id)
     assert runner.wait(job.id, timeout=10).state == "cancelled"
     deadline = time.monotonic() + 5
-    while _alive(child):
+    while alive(child):
         assert time.monotonic() < deadline, "the job's child process survived cancel"
         time.sleep(0.05)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # A zombie is dead but not yet reaped by its (killed) parent's reaper.
-    stat = Path(f"/proc/{pid}/stat")
-    return not (stat.exists() and stat.read_text().split(") ")[-1].startswith("Z"))
 
 
 def test_at_most_max_workers_run_and_queued_jobs_cancel(runner: JobRunner) -> None:
