@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from server.executor import Executor
 from server.job_kinds import JobContext, JobKinds
 from server.jobs import JobRunner
-from server.live import LiveAdapter, LiveSession
+from server.live import LiveSession
+from server.live_types import LiveAdapter
 from server.settings import Settings
 from server.store import RecordingStore
 

@@ -27,7 +27,8 @@ import viser
 
 from dexforce_core.errors import DexForceError
 from dexforce_core.tasks import task_names
-from server.live import LiveSession, LiveSnapshot
+from server.live import LiveSession
+from server.live_types import LiveSnapshot
 from server.schemas import LiveResetIn
 from studio_ui.fields import CheckedField, field_adapter
 

@@ -23,7 +23,7 @@ import viser
 
 from dexforce_core.control import K_F_DEFAULT, force_informed_targets
 from dexforce_core.errors import ConfigError, DexForceError, NotFoundError
-from server.live import LiveRecording, LiveUnavailableError
+from server.live_types import LiveRecording, LiveUnavailableError
 from server.services import Services
 from studio_ui.annotate import AnnotatePanel
 from studio_ui.export_panel import ExportPanel

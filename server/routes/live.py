@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from server.deps import LiveDep, StoreDep
-from server.live import LiveSnapshot
+from server.live_types import LiveSnapshot
 from server.schemas import (
     LiveRecordingOut,
     LiveResetIn,

@@ -12,7 +12,8 @@ from box_adapter import BoxAdapter
 
 from dexforce_core.errors import ConfigError
 from dexforce_core.recording import RecordingReader
-from server.live import LiveSession, LiveUnavailableError
+from server.live import LiveSession
+from server.live_types import LiveUnavailableError
 
 
 @pytest.fixture
