@@ -133,17 +133,20 @@ class TrainingPanel:
         """Use `task`'s Stage-2 replays: offer what they allow and estimate the time."""
         if task in self.task.options and self.task.value != task:
             self.task.value = task  # type: ignore[misc]
-        replays = self._replays()
-        with_images = any(i.has_images for i in replays)
-        allowed = tuple(v for v in variants("observation") if with_images or not uses_images(v))
-        self.observation.options = allowed
-        if self.observation.value not in allowed:
-            self.observation.value = allowed[0]  # type: ignore[misc]
-        self.images_hint.visible = not with_images
-        self.images_hint.content = (
-            "rgb observations need Stage-2 replays with wrist images: tick "
-            "*with wrist images* in **k_f & Stage 2**."
-        )
+        # Under the lock, so that two calls (a replay ending, a store change) never leave
+        # one's options beside the other's hint; the hint first, so whoever sees rgb
+        # offered also sees the hint gone.
+        with self._lock:
+            with_images = any(i.has_images for i in self._replays())
+            self.images_hint.content = (
+                "rgb observations need Stage-2 replays with wrist images: tick "
+                "*with wrist images* in **k_f & Stage 2**."
+            )
+            self.images_hint.visible = not with_images
+            allowed = tuple(v for v in variants("observation") if with_images or not uses_images(v))
+            self.observation.options = allowed
+            if self.observation.value not in allowed:
+                self.observation.value = allowed[0]  # type: ignore[misc]
         self.show_estimate()
 
     def show_estimate(self) -> None:
